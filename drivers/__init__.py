@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.registry import import_plugin
+from app.core.registry import import_plugin
 from drivers.base import DriverPlugin
 
 DRIVER_MODULES: dict[str, str] = {

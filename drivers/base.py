@@ -1,16 +1,16 @@
 """The Driver contract: how an operator interface plugs into the loop.
 
-A driver turns one input device (or a script) into :class:`~app.command.OperatorCommand` values.
+A driver turns one input device (or a script) into :class:`~app.core.command.OperatorCommand` values.
 Contract, checked for every registered driver by ``tests/test_driver_conformance.py``:
 
-1. ``connect()`` opens the device and raises :class:`~app.errors.DriverError` with a clear message if it
+1. ``connect()`` opens the device and raises :class:`~app.core.errors.DriverError` with a clear message if it
    cannot; ``disconnect()`` releases it and may be called twice. Nothing is opened in ``__init__``.
 2. ``poll(now_s, obs)`` never blocks (well under 1 ms): it returns the newest command, or ``None`` when it
    has nothing new. ``now_s`` is the loop's clock [s]; the command's ``timestamp_s`` is the time the input
    it carries was read, on that clock. Input older than ``stale_after_s`` must yield no motion.
 3. ``health`` reports :class:`Health` (state and a message) for the status lights.
 4. A driver module never imports pybullet and never touches the simulator: it sees only the
-   :class:`~app.observation.Observation` it is handed (what an operator would see).
+   :class:`~app.core.observation.Observation` it is handed (what an operator would see).
 5. Optional: ``raw_state() -> dict[str, float]``, the device inputs as read, recorded under
    ``/input/<driver>/<name>``; ``counters() -> dict[str, int]``, validation counters merged into the metrics.
 
@@ -27,8 +27,8 @@ from enum import StrEnum
 
 import numpy as np
 
-from app.command import OperatorCommand
-from app.observation import Observation, Waypoint
+from app.core.command import OperatorCommand
+from app.core.observation import Observation, Waypoint
 
 
 class HealthState(StrEnum):

@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import os
 
-from app.command import Frame, Gripper, OperatorCommand
-from app.errors import DriverError
-from app.observation import Observation
+from app.core.command import Frame, Gripper, OperatorCommand
+from app.core.errors import DriverError
+from app.core.observation import Observation
 from drivers.base import Driver, DriverContext, DriverPlugin, Health, HealthState
 
 # pygame key name -> (twist axis, sign)

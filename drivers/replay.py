@@ -15,17 +15,17 @@ import argparse
 import bisect
 from pathlib import Path
 
-from app.command import Mode, OperatorCommand
-from app.command_log import CommandLog, read_log
-from app.errors import ConfigError
-from app.observation import Observation
+from app.core.command import Mode, OperatorCommand
+from app.core.command_log import CommandLog, read_log
+from app.core.errors import ConfigError
+from app.core.observation import Observation
 from drivers.base import Driver, DriverContext, DriverPlugin, Health, HealthState
 
 TIME_TOLERANCE_S = 1e-9  # [s] a tick matches a recorded entry this close to it
 
 
 class ReplayDriver(Driver):
-    """Plays a :class:`~app.command_log.CommandLog` back on the loop clock.
+    """Plays a :class:`~app.core.command_log.CommandLog` back on the loop clock.
 
     Args:
         log: the recorded stream (``read_log(path)``).

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.command import Frame, Gripper, OperatorCommand
-from app.errors import ConfigError
-from app.observation import Observation, Waypoint
-from app.robot_model import rotation_error
+from app.core.command import Frame, Gripper, OperatorCommand
+from app.core.errors import ConfigError
+from app.core.observation import Observation, Waypoint
+from app.robot.robot_model import rotation_error
 from drivers.base import Driver, DriverContext, DriverPlugin, Health, HealthState
 
 

@@ -22,9 +22,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
-from app.command import Frame, Gripper, OperatorCommand
-from app.errors import ConfigError, DriverError
-from app.observation import Observation
+from app.core.command import Frame, Gripper, OperatorCommand
+from app.core.errors import ConfigError, DriverError
+from app.core.observation import Observation
 from drivers.base import Driver, DriverContext, DriverPlugin, Health, HealthState
 
 VENDOR_LOGITECH, VENDOR_3DCONNEXION = 0x046D, 0x256F  # 3Dconnexion devices use both USB vendor ids

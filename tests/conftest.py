@@ -12,8 +12,8 @@ import pytest
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 
-from app.command import OperatorCommand
-from app.observation import Observation
+from app.core.command import OperatorCommand
+from app.core.observation import Observation
 from drivers.base import Driver, Health, HealthState
 
 ROOT = Path(__file__).resolve().parent.parent

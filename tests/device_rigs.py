@@ -9,7 +9,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from app.command import OperatorCommand
+from app.core.command import OperatorCommand
 from drivers.base import Driver
 from drivers.master_arm.driver import MasterArmDriver
 from drivers.master_arm.emulator import MasterArmEmulator, PtyPort, Streamer

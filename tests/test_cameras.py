@@ -11,13 +11,13 @@ import cv2
 import numpy as np
 import pytest
 
-from app.cameras import PRESETS, CameraHook, CameraSettings, parse_cameras
-from app.cameras.render import LoopRenderer
-from app.cameras.rig import CameraView
-from app.config import SessionConfig
-from app.errors import ConfigError
-from app.feedback import add_arguments, build_hooks
-from app.loop import Session
+from app.core.config import SessionConfig
+from app.core.errors import ConfigError
+from app.operator.cameras import PRESETS, CameraHook, CameraSettings, parse_cameras
+from app.operator.cameras.render import LoopRenderer
+from app.operator.cameras.rig import CameraView
+from app.operator.hooks import add_arguments, build_hooks
+from app.session.loop import Session
 
 
 def _decode(jpeg: bytes) -> np.ndarray:
@@ -158,9 +158,9 @@ def test_recording_has_layout_camera_frames_and_schema_paths(tmp_path) -> None:
 def test_analytic_floor_matches_tinyrenderers_own_floor() -> None:
     import pybullet
 
-    from app.cameras.hook import rig_geometry
-    from app.cameras.mirror import Mirror, describe, snapshot
-    from app.cameras.rig import CAMERAS
+    from app.operator.cameras.hook import rig_geometry
+    from app.operator.cameras.mirror import Mirror, describe, snapshot
+    from app.operator.cameras.rig import CAMERAS
 
     with Session(SessionConfig(duration_s=None)) as session:
         for _ in range(150):
@@ -189,8 +189,8 @@ def test_analytic_floor_matches_tinyrenderers_own_floor() -> None:
 
 
 def test_egl_renders_where_its_plugin_loads() -> None:
-    from app.cameras.mirror import Mirror, describe, snapshot
-    from app.cameras.rig import look_rotation
+    from app.operator.cameras.mirror import Mirror, describe, snapshot
+    from app.operator.cameras.rig import look_rotation
 
     try:
         mirror = Mirror("egl")

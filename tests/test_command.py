@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from app.command import Frame, Mode, OperatorCommand, stop_command
-from app.errors import CommandError
+from app.core.command import Frame, Mode, OperatorCommand, stop_command
+from app.core.errors import CommandError
 
 
 @pytest.mark.parametrize(("fields", "message"), [

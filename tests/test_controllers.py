@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.controllers import CONTROLLERS, ControlInput, make_controller
-from app.errors import ConfigError, UnknownNameError
-from app.hydraulics import load_config
-from app.hydraulics.tuning import PidTuning, step_runs, tune_pid
+from app.actuation.controllers import CONTROLLERS, ControlInput, make_controller
+from app.actuation.hydraulics import load_config
+from app.core.errors import ConfigError, UnknownNameError
+from app.tools.bench.hydraulic_tuning import PidTuning, step_runs, tune_pid
 
 CONFIG = load_config()
 GAIN = 0.5  # [spool per rad/s] of the linear test plant inversion

@@ -9,8 +9,8 @@ import sys
 import time
 from pathlib import Path
 
-from app.repair import main as repair_main
-from app.repair import verify
+from app.recording.repair import main as repair_main
+from app.recording.repair import verify
 from tests.conftest import ROOT
 
 # A headless recorded session as run_session runs it (feedback hooks, clean-stop signal handlers), with an
@@ -18,10 +18,10 @@ from tests.conftest import ROOT
 RUNNER = """
 import argparse, json, sys
 from pathlib import Path
-from app import shutdown
-from app.config import SessionConfig
-from app.feedback import add_arguments, build_hooks, stop_hook
-from app.loop import Session
+from app.session import stop as shutdown
+from app.core.config import SessionConfig
+from app.operator.hooks import add_arguments, build_hooks, stop_hook
+from app.session.loop import Session
 from tests.conftest import ConstantDriver
 parser = argparse.ArgumentParser()
 add_arguments(parser)

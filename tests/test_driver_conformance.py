@@ -33,10 +33,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.command import Mode, OperatorCommand
-from app.errors import DriverError, HmmError
-from app.observation import Observation
-from app.robot_model import RobotModel
+from app.core.command import Mode, OperatorCommand
+from app.core.errors import DriverError, HmmError
+from app.core.observation import Observation
+from app.robot.robot_model import RobotModel
 from drivers import DRIVER_MODULES, get_driver_plugin
 from drivers.base import Driver, DriverContext, Health, HealthState
 from worlds.empty import EmptyWorld
@@ -180,7 +180,7 @@ def _replay(ctx: DriverContext) -> Rig:
     import json
     import tempfile
 
-    from app.command_log import FORMAT, VERSION, read_log
+    from app.core.command_log import FORMAT, VERSION, read_log
     from drivers.replay import ReplayDriver
 
     path = Path(tempfile.mkdtemp()) / "session.commands.jsonl"
@@ -290,7 +290,7 @@ NAMES = list(DRIVER_MODULES)
 def test_module_does_not_import_pybullet(name: str) -> None:
     _module(name)
     code = (f"import importlib, sys; importlib.import_module({DRIVER_MODULES[name]!r}).PLUGIN; "
-            "print(','.join(m for m in ('pybullet', 'pybullet_data', 'app.physics') if m in sys.modules))")
+            "print(','.join(m for m in ('pybullet', 'pybullet_data', 'app.robot.physics') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "", f"{DRIVER_MODULES[name]} imports {out.stdout.strip()}"

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from app.encoders import EncoderReader, Encoders
-from app.errors import ConfigError
+from app.actuation.encoders import EncoderReader, Encoders
+from app.core.errors import ConfigError
 
 LSB = 2 * math.pi / 1024
 

@@ -8,9 +8,9 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pytest
 
-from app.command import Frame, Gripper, Mode, OperatorCommand
-from app.errors import ConfigError, UnknownNameError
-from app.observation import Observation
+from app.core.command import Frame, Gripper, Mode, OperatorCommand
+from app.core.errors import ConfigError, UnknownNameError
+from app.core.observation import Observation
 from drivers.base import DriverContext, HealthState
 from drivers.gamepad import PLUGIN, GamepadDriver, load_mapping
 from drivers.gamepad.signal import Bands
@@ -403,8 +403,8 @@ def test_malformed_mapping_is_refused_with_line_and_reason(tmp_path, old, new, l
 
 # -- end to end ---------------------------------------------------------------------------------------------
 def test_full_forward_with_deadman_moves_the_tool_forward_only(pad) -> None:
-    from app.config import SessionConfig
-    from app.loop import Session
+    from app.core.config import SessionConfig
+    from app.session.loop import Session
 
     driver = GamepadDriver(load_mapping("mk2"), JOINTS)
     cfg = SessionConfig(world="empty", driver="gamepad", actuators="ideal", duration_s=2.0)

@@ -7,14 +7,14 @@ import argparse
 import numpy as np
 import pytest
 
-from app.command import Gripper
-from app.config import SessionConfig
-from app.grasp import GraspConfig, GraspManager
-from app.hooks import SessionHook, TickRecord
-from app.loop import Session
-from app.observation import Waypoint
-from app.physics import Sim
-from app.robot_model import RobotModel
+from app.core.command import Gripper
+from app.core.config import SessionConfig
+from app.core.observation import Waypoint
+from app.robot.physics import Sim
+from app.robot.robot_model import RobotModel
+from app.session.grasp import GraspConfig, GraspManager
+from app.session.hooks import SessionHook, TickRecord
+from app.session.loop import Session
 from drivers.scripted import ScriptedDriver
 from tests.conftest import HMM_URDF
 from worlds.pin_place import PinPlaceWorld

@@ -12,15 +12,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from app.actuators import ACTUATORS
-from app.actuators.base import JointCommand
-from app.actuators.hydraulic import HydraulicActuators
-from app.config import SessionConfig
-from app.errors import ConfigError, UnknownNameError
-from app.hydraulics import Drives, arm_drives, load_config
-from app.loop import Session
-from app.physics import Sim
-from app.robot_model import RobotModel
+from app.actuation.actuators import ACTUATORS
+from app.actuation.actuators.base import JointCommand
+from app.actuation.actuators.hydraulic import HydraulicActuators
+from app.actuation.hydraulics import Drives, arm_drives, load_config
+from app.core.config import SessionConfig
+from app.core.errors import ConfigError, UnknownNameError
+from app.robot.physics import Sim
+from app.robot.robot_model import RobotModel
+from app.session.loop import Session
 from tests.conftest import HMM_URDF, IIWA_URDF, ConstantDriver
 
 LSB = 2 * math.pi / 1024

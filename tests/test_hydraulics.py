@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from app.errors import ConfigError, UnknownNameError
-from app.hydraulics import (
+from app.actuation.hydraulics import (
     MODELS,
     Drives,
     Transmission,
@@ -19,9 +18,10 @@ from app.hydraulics import (
     linkage_stroke,
     load_config,
 )
-from app.hydraulics.models import smooth_sqrt
-from app.hydraulics.params import _merge
-from app.hydraulics.rig import GRAVITY_MPS2, JointRig, bench_spec, lifted_mass, mass_on_link
+from app.actuation.hydraulics.models import smooth_sqrt
+from app.actuation.hydraulics.params import _merge
+from app.core.errors import ConfigError, UnknownNameError
+from app.tools.bench.hydraulic_rig import GRAVITY_MPS2, JointRig, bench_spec, lifted_mass, mass_on_link
 
 CONFIG = load_config()
 DT = CONFIG["bench"]["dt_s"]

@@ -7,12 +7,12 @@ import argparse
 import numpy as np
 import pytest
 
-from app.config import SessionConfig
-from app.errors import ConfigError
-from app.feedback import add_arguments, build_hooks
-from app.hooks import SessionHook
-from app.injection import InjectedDriver, InjectionHook, LatencyHook
-from app.loop import Session
+from app.core.config import SessionConfig
+from app.core.errors import ConfigError
+from app.operator.hooks import add_arguments, build_hooks
+from app.session.hooks import SessionHook
+from app.session.injection import InjectedDriver, InjectionHook, LatencyHook
+from app.session.loop import Session
 from tests.conftest import ConstantDriver
 
 

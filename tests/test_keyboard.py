@@ -5,7 +5,7 @@ from __future__ import annotations
 import pygame
 import pytest
 
-from app.command import Frame, Gripper
+from app.core.command import Frame, Gripper
 from drivers.keyboard import KeyboardDriver
 
 

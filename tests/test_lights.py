@@ -8,9 +8,9 @@ import itertools
 import numpy as np
 import pytest
 
-from app.command import OperatorCommand
-from app.config import SessionConfig
-from app.lights import (
+from app.core.command import OperatorCommand
+from app.core.config import SessionConfig
+from app.operator.lights import (
     INTERFACE_STATES,
     MANIPULATOR_STATES,
     InterfaceLightMachine,
@@ -19,7 +19,7 @@ from app.lights import (
     LightsHook,
     ManipulatorLightMachine,
 )
-from app.loop import Session
+from app.session.loop import Session
 from drivers.base import Driver, Health, HealthState
 
 
@@ -157,9 +157,9 @@ def test_lights_are_recorded_with_state_name_and_colour(tmp_path) -> None:
 
 
 def test_console_shows_both_lights_and_the_camera_view() -> None:
-    from app.cameras import CameraHook, CameraSettings
-    from app.cameras.render import LoopRenderer
-    from app.console import TILE, ConsoleHook
+    from app.operator.cameras import CameraHook, CameraSettings
+    from app.operator.cameras.render import LoopRenderer
+    from app.operator.console import TILE, ConsoleHook
 
     panel, lights = Panel(), LightsHook()
     cams = CameraHook(CameraSettings(("head",), render_in="loop"), renderer_factory=lambda: LoopRenderer("tiny"))

@@ -11,12 +11,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from app.command import OperatorCommand
-from app.config import SessionConfig
-from app.loop import Session
-from app.resolvers import ResolverInput, make_resolver
-from app.robot_model import RobotModel
-from app.safety import SafetyLayer
+from app.control.resolvers import ResolverInput, make_resolver
+from app.control.safety import SafetyLayer
+from app.core.command import OperatorCommand
+from app.core.config import SessionConfig
+from app.robot.robot_model import RobotModel
+from app.session.loop import Session
 from tests.conftest import HMM_URDF, ROOT, ConstantDriver
 
 

@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.actuators import ACTUATORS
-from app.config import SessionConfig
-from app.errors import ConfigError, DriverError
-from app.loop import Session
-from app.robot_model import RobotModel
+from app.actuation.actuators import ACTUATORS
+from app.core.config import SessionConfig
+from app.core.errors import ConfigError, DriverError
+from app.robot.robot_model import RobotModel
+from app.session.loop import Session
 from drivers.base import DriverContext, HealthState
 from drivers.master_arm import PLUGIN
 from drivers.master_arm.calibration import HMM_JOINTS, RAD_PER_COUNT, default_channels

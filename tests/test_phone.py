@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from app.errors import DriverError, UnknownNameError
+from app.core.errors import DriverError, UnknownNameError
 from drivers.base import DriverContext, HealthState
 from drivers.phone import PLUGIN
 from drivers.phone.apps import encode_sensagram, encode_sensorstream

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from rerun.urdf import UrdfTree
 
-from app.recorder import JointKinematics
+from app.recording.recorder import JointKinematics
 from tests.conftest import HMM_URDF, IIWA_URDF, RAIL_URDF
 
 

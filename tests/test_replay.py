@@ -9,12 +9,13 @@ import json
 import numpy as np
 import pytest
 
-from app.command_log import CommandLogHook, default_log_path, read_log
-from app.config import SessionConfig
-from app.hooks import SessionHook
-from app.injection import LatencyHook
-from app.loop import Session
-from app.report import load_sessions, markdown_table
+from app.core.command_log import default_log_path, read_log
+from app.core.config import SessionConfig
+from app.session.command_log import CommandLogHook
+from app.session.hooks import SessionHook
+from app.session.injection import LatencyHook
+from app.session.loop import Session
+from app.tools.report import load_sessions, markdown_table
 from drivers.replay import ReplayDriver
 
 # The scripted pin_place session the issue asks for, through the grasp of the pin at ~7 s (contacts and the

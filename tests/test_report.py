@@ -8,11 +8,11 @@ import json
 
 import pytest
 
-from app.config import SessionConfig
-from app.errors import ConfigError
-from app.feedback import add_arguments, build_hooks
-from app.loop import Session
-from app.report import COLUMNS, main
+from app.core.config import SessionConfig
+from app.core.errors import ConfigError
+from app.operator.hooks import add_arguments, build_hooks
+from app.session.loop import Session
+from app.tools.report import COLUMNS, main
 
 RUNS = {"seed_run": ("seed", []), "pinv_run": ("pinv", []), "delayed": ("seed", ["--inject-delay", "150"])}
 
@@ -56,7 +56,7 @@ def test_report_has_one_row_per_session_with_the_documented_columns(recorded, ca
 
 
 def test_report_from_recordings_alone_takes_names_from_the_command_log(recorded) -> None:
-    from app.report import load_sessions
+    from app.tools.report import load_sessions
 
     tmp, _ = recorded
     alone = tmp / "alone"

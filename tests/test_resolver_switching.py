@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.config import SessionConfig
-from app.loop import Session
-from app.resolvers import make_resolver
+from app.control.resolvers import make_resolver
+from app.core.config import SessionConfig
+from app.session.loop import Session
 from tests.conftest import ConstantDriver
 
 TWIST = (0.5, -0.4, 0.3, 0.0, 0.0, 0.0)  # normalised, linear only: the tool keeps its orientation

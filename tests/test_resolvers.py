@@ -8,13 +8,13 @@ import json
 import numpy as np
 import pytest
 
-from app.errors import ConfigError, UnknownNameError
-from app.resolvers import RESOLVERS, ResolverInput, make_resolver
-from app.resolvers.criteria import CRITERIA, SelectionCriterion, Weighted, make_criterion
-from app.resolvers.dls import DampedLeastSquaresResolver
-from app.resolvers.kinematics import hessian, manipulability, manipulability_gradient
-from app.resolvers.seed import SeedResolver
-from app.robot_model import RobotModel
+from app.control.resolvers import RESOLVERS, ResolverInput, make_resolver
+from app.control.resolvers.criteria import CRITERIA, SelectionCriterion, Weighted, make_criterion
+from app.control.resolvers.dls import DampedLeastSquaresResolver
+from app.control.resolvers.kinematics import hessian, manipulability, manipulability_gradient
+from app.control.resolvers.seed import SeedResolver
+from app.core.errors import ConfigError, UnknownNameError
+from app.robot.robot_model import RobotModel
 from tests.conftest import HMM_URDF, IIWA_URDF, RAIL_URDF
 
 ARM_FILES = {"hmm_arm": (HMM_URDF, "tool"), "iiwa": (IIWA_URDF, "lbr_iiwa_link_7"), "hmm_arm_rail": (RAIL_URDF, "tool")}
@@ -277,7 +277,7 @@ def test_constructor_validation() -> None:
 
 
 def test_benchmark_writes_the_documented_json_and_plots(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:
-    from app.bench import run_bench
+    from app.tools.bench import run_bench
 
     out = tmp_path / "resolvers.json"
     assert run_bench("resolvers", ["--resolvers", "seed,dls", "--arms", "hmm_arm_rail", "--random", "3",

@@ -7,8 +7,8 @@ import pinocchio as pin
 import pybullet
 import pytest
 
-from app.errors import ModelError
-from app.robot_model import RobotModel
+from app.core.errors import ModelError
+from app.robot.robot_model import RobotModel
 from tests.conftest import ARMS, HMM_URDF
 
 N_CONFIGS = 100

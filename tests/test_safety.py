@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.errors import ConfigError
-from app.resolvers import RESOLVERS, Resolver, ResolverInput, ResolverResult, make_resolver
-from app.robot_model import RobotModel
-from app.safety import SafetyLayer
+from app.control.resolvers import RESOLVERS, Resolver, ResolverInput, ResolverResult, make_resolver
+from app.control.safety import SafetyLayer
+from app.core.errors import ConfigError
+from app.robot.robot_model import RobotModel
 from tests.conftest import HMM_URDF, IIWA_URDF, RAIL_URDF
 from urdf import generate
 
@@ -141,7 +141,7 @@ def test_non_finite_output_commands_zero_and_logs_an_event(arms: list[RobotModel
                                                            caplog: pytest.LogCaptureFixture) -> None:
     model = arms[0]
     safety = layer(model)
-    with caplog.at_level(logging.WARNING, logger="app.safety"):
+    with caplog.at_level(logging.WARNING, logger="app.control.safety"):
         result, _ = safety.resolve(_Broken(), problem(model, model.home, np.full(6, 0.1)))
     assert np.all(result.qd == 0.0) and result.limiter == "nonfinite" and result.severity == 1.0
     assert "broken" in result.event and "zero" in result.event

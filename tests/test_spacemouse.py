@@ -11,8 +11,8 @@ import argparse
 import numpy as np
 import pytest
 
-from app.command import Frame, Gripper
-from app.errors import ConfigError, DriverError
+from app.core.command import Frame, Gripper
+from app.core.errors import ConfigError, DriverError
 from drivers.base import DriverContext, HealthState
 from drivers.spacemouse import PLUGIN, PRODUCTS, RawState, SpaceMouseConfig, SpaceMouseDriver, parse_report
 

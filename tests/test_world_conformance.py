@@ -8,10 +8,10 @@ import argparse
 import numpy as np
 import pytest
 
-from app.grasp import add_arguments as add_grasp_arguments
-from app.observation import Waypoint
-from app.physics import Sim
-from app.robot_model import RobotModel
+from app.core.observation import Waypoint
+from app.robot.physics import Sim
+from app.robot.robot_model import RobotModel
+from app.session.grasp import add_arguments as add_grasp_arguments
 from tests.conftest import HMM_URDF
 from worlds import get_world_plugin, world_names
 from worlds.base import TaskStatus, World

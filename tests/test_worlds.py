@@ -10,12 +10,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from app.actuators import ACTUATORS
-from app.config import SessionConfig
-from app.hooks import SessionHook, TickRecord
-from app.loop import Session
-from app.physics import Sim
-from app.robot_model import RobotModel
+from app.actuation.actuators import ACTUATORS
+from app.core.config import SessionConfig
+from app.robot.physics import Sim
+from app.robot.robot_model import RobotModel
+from app.session.hooks import SessionHook, TickRecord
+from app.session.loop import Session
 from drivers.scripted import ScriptedDriver
 from tests.conftest import HMM_URDF, ConstantDriver
 from worlds.hoist_chain import ChainConfig, HoistChainWorld
@@ -196,7 +196,7 @@ def test_collision_chain_holds_together_when_the_arm_hits_it_at_full_speed() -> 
 
 def _ik(robot: RobotModel, target: np.ndarray) -> np.ndarray:
     """Joint angles putting the tool at ``target`` [m] with the home orientation (damped least squares)."""
-    from app.robot_model import rotation_error
+    from app.robot.robot_model import rotation_error
 
     q = robot.home.copy()
     home_rot = robot.fk(q).rotation

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from app.registry import import_plugin
+from app.core.registry import import_plugin
 from worlds.base import WorldPlugin
 
 WORLD_MODULES: dict[str, str] = {

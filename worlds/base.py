@@ -23,9 +23,9 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from app.observation import Waypoint
-from app.physics import Sim
-from app.robot_model import Pose
+from app.core.observation import Waypoint
+from app.robot.physics import Sim
+from app.robot.robot_model import Pose
 from worlds.primitives import Shape
 
 
@@ -51,7 +51,7 @@ class WorldBody:
         graspable: the gripper may grasp it (the fingers touching it is manipulation, not a collision).
         static: never moves (its pose is recorded once).
         payload: when grasped, the gripper carries its whole weight (a free body; a chain link hanging from
-            the crane is not), so its mass is added to the arm's dynamic model while held (app/grasp.py).
+            the crane is not), so its mass is added to the arm's dynamic model while held (app/session/grasp.py).
     """
 
     name: str

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from app.observation import Waypoint
-from app.physics import Sim
-from app.robot_model import Pose
+from app.core.observation import Waypoint
+from app.robot.physics import Sim
+from app.robot.robot_model import Pose
 from worlds.base import TaskStatus, World, WorldPlugin
 
 # Offsets [m] from the home tool position, with a rotation [rad] about world z, x, then back home.

@@ -23,11 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet
 
-from app.command import Gripper
-from app.errors import ConfigError
-from app.observation import Waypoint
-from app.physics import Sim
-from app.robot_model import Pose
+from app.core.command import Gripper
+from app.core.errors import ConfigError
+from app.core.observation import Waypoint
+from app.robot.physics import Sim
+from app.robot.robot_model import Pose
 from worlds.base import TaskStatus, World, WorldBody, WorldPlugin
 from worlds.primitives import STEEL_KG_M3, Shape, create_body, holed_plate, quat_about, transformed
 

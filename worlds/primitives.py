@@ -18,7 +18,7 @@ import pinocchio as pin
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
-from app.errors import ConfigError
+from app.core.errors import ConfigError
 
 IDENTITY_QUAT = (0.0, 0.0, 0.0, 1.0)
 STEEL_KG_M3 = 7850.0  # [kg/m^3]

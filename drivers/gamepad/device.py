@@ -11,7 +11,7 @@ import os
 from enum import StrEnum
 from typing import Any
 
-from app.errors import DriverError
+from app.core.errors import DriverError
 from drivers.gamepad.mapping import BUTTONS, STICKS, TRIGGERS
 
 _AXIS_CONSTANTS = {"leftx": "LEFTX", "lefty": "LEFTY", "rightx": "RIGHTX", "righty": "RIGHTY",

@@ -9,9 +9,9 @@ and after a reset (or a replug, or a recalibration) motion resumes only on a fre
 
 from __future__ import annotations
 
-from app.command import Frame, Gripper, Mode, OperatorCommand
-from app.errors import ConfigError
-from app.observation import Observation
+from app.core.command import Frame, Gripper, Mode, OperatorCommand
+from app.core.errors import ConfigError
+from app.core.observation import Observation
 from drivers.base import Driver, Health, HealthState
 from drivers.gamepad.device import PadDevice, PadEvent
 from drivers.gamepad.mapping import TASK_AXES, TRIGGERS, Binding, Mapping

@@ -11,7 +11,7 @@ import re
 import tomllib
 from pathlib import Path
 
-from app.errors import ConfigError, UnknownNameError
+from app.core.errors import ConfigError, UnknownNameError
 from drivers.gamepad.mapping import (
     ACTIONS,
     BUTTONS,

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from app.errors import ConfigError
+from app.core.errors import ConfigError
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app.errors import ConfigError
+from app.core.errors import ConfigError
 from drivers.base import Driver, DriverContext, DriverPlugin
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from app.errors import ConfigError, DriverError
+from app.core.errors import ConfigError, DriverError
 from drivers.master_arm.protocol import COUNTS_PER_TURN, N_ENCODERS
 
 HMM_JOINTS = ("shoulder_yaw", "shoulder_pitch", "upper_arm_roll", "elbow", "forearm_roll", "wrist_pitch", "wrist_yaw")

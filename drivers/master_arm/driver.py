@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import serial
 
-from app.command import Gripper, Mode, OperatorCommand, stop_command
-from app.errors import DriverError
-from app.observation import Observation
+from app.core.command import Gripper, Mode, OperatorCommand, stop_command
+from app.core.errors import DriverError
+from app.core.observation import Observation
 from drivers.base import Driver, Health, HealthState
 from drivers.master_arm.calibration import Calibration, capture
 from drivers.master_arm.protocol import N_ENCODERS, Deframer, Frame, FrameError, decode_frame, word_angle_counts

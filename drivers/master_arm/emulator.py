@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.errors import ConfigError
+from app.core.errors import ConfigError
 from drivers.master_arm.faults import FAULT_KINDS, FaultSpec, apply_faults, parse_fault
 from drivers.master_arm.protocol import COUNTS_PER_TURN, N_ENCODERS, Frame, make_word
 from drivers.master_arm.scripts import KEYS_HELP, SCRIPTS, KeyboardArm, Pose

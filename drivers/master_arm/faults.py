@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from app.errors import ConfigError
+from app.core.errors import ConfigError
 from drivers.master_arm.protocol import COF, N_ENCODERS, Frame, cobs_encode, encode_payload
 
 FAULT_KINDS: dict[str, str] = {

@@ -14,9 +14,9 @@ import socket
 import time
 from collections import Counter
 
-from app.command import Frame, Gripper, OperatorCommand, stop_command
-from app.errors import DriverError
-from app.observation import Observation
+from app.core.command import Frame, Gripper, OperatorCommand, stop_command
+from app.core.errors import DriverError
+from app.core.observation import Observation
 from drivers.base import Driver, Health, HealthState
 from drivers.phone.apps import decode_datagram
 from drivers.phone.mapping import PhoneMapper

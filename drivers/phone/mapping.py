@@ -23,7 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from app.errors import UnknownNameError
+from app.core.errors import UnknownNameError
 from drivers.phone.orientation import wrap_angle
 from drivers.phone.packets import PhoneButtons
 

@@ -24,10 +24,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.errors import ConfigError
-from app.observation import Waypoint
-from app.physics import Sim
-from app.robot_model import Pose
+from app.core.errors import ConfigError
+from app.core.observation import Waypoint
+from app.robot.physics import Sim
+from app.robot.robot_model import Pose
 from worlds.base import TaskStatus, World, WorldBody, WorldPlugin
 from worlds.hoist_chain.chain import ChainLayout, ChainModel, LinkGeometry
 from worlds.hoist_chain.models import CHAIN_MODELS

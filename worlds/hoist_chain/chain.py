@@ -18,7 +18,7 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
-from app.errors import ConfigError
+from app.core.errors import ConfigError
 from worlds.base import WorldBody
 from worlds.primitives import IDENTITY_QUAT, Shape, mass_properties, quat_about
 

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from app.command import Gripper
-from app.observation import Waypoint
-from app.robot_model import Pose
+from app.core.command import Gripper
+from app.core.observation import Waypoint
+from app.robot.robot_model import Pose
 from worlds.hoist_chain.chain import LinkGeometry
 
 FINGER_HALF_HEIGHT_M = 0.05  # [m] the fingers' half height (urdf/generate.py)

@@ -1,8 +1,0 @@
-"""Entry point of a render process: ``python -m app.cameras.worker FD RENDERER QUALITY NICENESS`` (render.py)."""
-
-import sys
-
-from app.cameras.render import worker_main
-
-if __name__ == "__main__":
-    worker_main(int(sys.argv[1]), sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))

@@ -1,0 +1,229 @@
+"""Status lights as explicit state machines (seed section 4.5.3.1, Tables 2 and 3).
+
+Interface light (Table 2): ``on`` green = interface active, output not published; ``actuated`` orange =
+active and publishing (dead-man held, the loop acting on its commands). Two states the seed's table
+implies but does not list: ``off`` (dark, driver disconnected) and ``fault`` (red: e-stop latched, driver
+fault, its watchdog tripped (stale input), or the driver raised this tick).
+
+Manipulator light (Table 3): ``error`` red = joint state evaluated, errors found; ``on`` blue = joint state
+evaluated, valves inactive; ``active`` amber = joints and valves active; ``off`` (dark) before the first
+evaluation. Errors: a joint angle outside its limits by more than ``limit_tolerance_rad`` or non-finite,
+the non-finite safety limiter, an e-stop, or an actuator fault event (``overload``) within ``fault_hold_s``.
+
+Both machines latch their fault state: they leave it only once the condition has cleared *and* the
+output is at rest (dead-man released / valves closed), so a fault is never hidden by motion.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+from app.core.command import Gripper
+from app.session.hooks import SessionHook, TickRecord
+from drivers.base import HealthState
+
+if TYPE_CHECKING:
+    from app.session.loop import Session
+
+FAULT_EVENT_KINDS = frozenset({"overload"})  # actuator events that make the manipulator light red
+VALVE_DEADBAND = 0.01  # |valve signal - 0.5| below this counts as closed (seed F.1.3 convention: 0.5 closed)
+MOTION_EPS_RADPS = 1e-6  # [rad/s] joint velocity command below which an ideal actuator's "valve" is closed
+
+
+class Light(StrEnum):
+    """Every light state of both machines (names as recorded)."""
+
+    OFF = "off"
+    ON = "on"
+    ACTUATED = "actuated"
+    FAULT = "fault"
+    ACTIVE = "active"
+    ERROR = "error"
+
+
+COLOURS: dict[Light, tuple[str, tuple[int, int, int]]] = {  # state -> (colour name, RGB)
+    Light.OFF: ("dark", (60, 60, 60)),
+    Light.ON: ("green", (0, 200, 60)),
+    Light.ACTUATED: ("orange", (255, 140, 0)),
+    Light.FAULT: ("red", (230, 30, 30)),
+    Light.ACTIVE: ("amber", (255, 191, 0)),
+    Light.ERROR: ("red", (230, 30, 30)),
+}
+MANIPULATOR_COLOURS = {**COLOURS, Light.ON: ("blue", (40, 110, 255))}
+INTERFACE_STATES = (Light.OFF, Light.ON, Light.ACTUATED, Light.FAULT)  # recorded index = position here
+MANIPULATOR_STATES = (Light.OFF, Light.ON, Light.ACTIVE, Light.ERROR)
+
+
+@dataclass(frozen=True)
+class LightInputs:
+    """One tick's inputs to both machines.
+
+    Attributes:
+        health: the driver's health state.
+        estop: the driver reports a latched e-stop.
+        driver_error: the driver raised during this tick's poll.
+        publishing: the loop acted on an enabled command (dead-man held, input fresh).
+        joint_error: a human-readable joint-state error ("" when the joint state is fine).
+        valves_active: any valve (or, for ideal actuators, any joint drive) is open.
+    """
+
+    health: HealthState
+    estop: bool = False
+    driver_error: bool = False
+    publishing: bool = False
+    joint_error: str = ""
+    valves_active: bool = False
+
+
+class StateMachine:
+    """A table-driven machine: ``TABLE[(state, event)] -> next state``; every pair must be listed."""
+
+    TABLE: ClassVar[dict[tuple[Light, str], Light]] = {}
+    INITIAL = Light.OFF
+
+    def __init__(self) -> None:
+        self.state = self.INITIAL
+
+    def event(self, inputs: LightInputs) -> str:
+        raise NotImplementedError
+
+    def step(self, inputs: LightInputs) -> bool:
+        """Advance one tick; returns True when the state changed."""
+        nxt = self.TABLE[(self.state, self.event(inputs))]
+        changed, self.state = nxt is not self.state, nxt
+        return changed
+
+
+class InterfaceLightMachine(StateMachine):
+    """Table 2 plus off/fault. Events by priority: disconnect > fault > actuate > idle."""
+
+    TABLE: ClassVar[dict[tuple[Light, str], Light]] = {
+        **{(s, "disconnect"): Light.OFF for s in INTERFACE_STATES},
+        **{(s, "fault"): Light.FAULT for s in INTERFACE_STATES},
+        (Light.OFF, "idle"): Light.ON, (Light.OFF, "actuate"): Light.ACTUATED,
+        (Light.ON, "idle"): Light.ON, (Light.ON, "actuate"): Light.ACTUATED,
+        (Light.ACTUATED, "idle"): Light.ON, (Light.ACTUATED, "actuate"): Light.ACTUATED,
+        (Light.FAULT, "idle"): Light.ON, (Light.FAULT, "actuate"): Light.FAULT,  # release the dead-man to clear
+    }
+
+    def event(self, inputs: LightInputs) -> str:
+        if inputs.health is HealthState.DISCONNECTED:
+            return "disconnect"
+        if inputs.estop or inputs.driver_error or inputs.health in (HealthState.FAULT, HealthState.STALE):
+            return "fault"
+        return "actuate" if inputs.publishing else "idle"
+
+
+class ManipulatorLightMachine(StateMachine):
+    """Table 3 plus off. Events by priority: error > active > rest."""
+
+    TABLE: ClassVar[dict[tuple[Light, str], Light]] = {
+        **{(s, "error"): Light.ERROR for s in MANIPULATOR_STATES},
+        (Light.OFF, "rest"): Light.ON, (Light.OFF, "active"): Light.ACTIVE,
+        (Light.ON, "rest"): Light.ON, (Light.ON, "active"): Light.ACTIVE,
+        (Light.ACTIVE, "rest"): Light.ON, (Light.ACTIVE, "active"): Light.ACTIVE,
+        (Light.ERROR, "rest"): Light.ON, (Light.ERROR, "active"): Light.ERROR,  # clears once the valves close
+    }
+
+    def event(self, inputs: LightInputs) -> str:
+        if inputs.joint_error or inputs.estop:
+            return "error"
+        return "active" if inputs.valves_active else "rest"
+
+
+class LightsHook(SessionHook):
+    """Feeds both machines every tick and records them (see README "Status lights").
+
+    Args:
+        limit_tolerance_rad: how far [rad] a joint may pass its limit before it counts as an error.
+        fault_hold_s: how long [s] an actuator fault event keeps the manipulator light red.
+    """
+
+    def __init__(self, limit_tolerance_rad: float = 0.02, fault_hold_s: float = 1.0) -> None:
+        self.limit_tolerance_rad, self.fault_hold_s = limit_tolerance_rad, fault_hold_s
+        self.interface, self.manipulator = InterfaceLightMachine(), ManipulatorLightMachine()
+        self.reason = {"interface": "", "manipulator": ""}
+        self.time_in: dict[str, dict[str, float]] = {"interface": {}, "manipulator": {}}
+        self.transitions = 0
+
+    def on_start(self, session: Session) -> None:
+        self._events_seen = len(session.metrics.events)
+        self._driver_errors = session.metrics.driver_errors
+        self._last_fault_s = -np.inf
+        self._fault_text = ""
+        self._last_opening = session.observation.gripper_opening_m
+
+    def inputs(self, session: Session, tick: TickRecord, health: HealthState) -> LightInputs:
+        """This tick's light inputs, from the driver, the loop's record and the actuator."""
+        events = session.metrics.events
+        if len(events) > self._events_seen:
+            for ev in events[self._events_seen:]:
+                if ev["kind"] in FAULT_EVENT_KINDS:
+                    self._last_fault_s, self._fault_text = tick.time_s, f"{ev['kind']}: {ev['text']}"
+            self._events_seen = len(events)
+        driver_error = session.metrics.driver_errors > self._driver_errors
+        self._driver_errors = session.metrics.driver_errors
+        obs, robot = tick.observation, session.robot
+        tol = self.limit_tolerance_rad
+        ok = (obs.q >= robot.lower - tol) & (obs.q <= robot.upper + tol)  # False for NaN too
+        error = ""
+        if not ok.all():
+            if not (np.isfinite(obs.q).all() and np.isfinite(obs.qd).all()):
+                error = "non-finite joint state"
+            else:
+                error = "outside limits: " + ", ".join(robot.joint_names[i] for i in np.flatnonzero(~ok))
+        elif tick.safety.limiter == "nonfinite":
+            error = "resolver gave a non-finite joint velocity"
+        elif tick.time_s - self._last_fault_s <= self.fault_hold_s:
+            error = self._fault_text
+        estop = bool(getattr(session.driver, "estopped", False))
+        if estop and not error:
+            error = "e-stop"
+        return LightInputs(health=health, estop=estop, driver_error=driver_error, publishing=tick.command.enable,
+                           joint_error=error, valves_active=self._valves_active(session, tick))
+
+    def _valves_active(self, session: Session, tick: TickRecord) -> bool:
+        valves = getattr(session.actuator, "valves", None)
+        if valves is not None:
+            return bool(np.any(np.abs(np.asarray(valves) - 0.5) > VALVE_DEADBAND))
+        opening = tick.observation.gripper_opening_m
+        gripper_moving = tick.command.gripper is not Gripper.HOLD and abs(opening - self._last_opening) > 1e-7
+        self._last_opening = opening
+        return bool(np.any(np.abs(tick.safety.qd) > MOTION_EPS_RADPS)) or gripper_moving
+
+    def after_tick(self, session: Session, tick: TickRecord) -> None:
+        health = session.driver.health
+        inputs = self.inputs(session, tick, health.state)
+        reasons = {"interface": health.message or health.state.value, "manipulator": inputs.joint_error}
+        dt = session.cfg.loop_dt_s
+        for name, machine, colours in (("interface", self.interface, COLOURS),
+                                       ("manipulator", self.manipulator, MANIPULATOR_COLOURS)):
+            spent = self.time_in[name]
+            if machine.step(inputs):
+                self.transitions += 1
+                colour, rgb = colours[machine.state]
+                self.reason[name] = reasons[name]
+                if session.recorder is not None:
+                    text = f"{machine.state.value} ({colour})" + (f": {reasons[name]}" if reasons[name] else "")
+                    session.recorder.text(f"/telemetry/lights/{name}", tick.time_s, text, rgb)
+            spent[machine.state.value] = spent.get(machine.state.value, 0.0) + dt
+
+    def colour(self, which: str) -> tuple[str, tuple[int, int, int]]:
+        """(colour name, RGB) of the ``interface`` or ``manipulator`` light now."""
+        if which == "interface":
+            return COLOURS[self.interface.state]
+        return MANIPULATOR_COLOURS[self.manipulator.state]
+
+    def scalars(self) -> dict[str, np.ndarray]:
+        return {"/telemetry/lights/interface": np.array([float(INTERFACE_STATES.index(self.interface.state))]),
+                "/telemetry/lights/manipulator": np.array([float(MANIPULATOR_STATES.index(self.manipulator.state))])}
+
+    def metrics(self) -> dict[str, object]:
+        return {"lights": {"interface_s": dict(self.time_in["interface"]),
+                           "manipulator_s": dict(self.time_in["manipulator"]), "transitions": self.transitions,
+                           "final": {"interface": self.interface.state.value,
+                                     "manipulator": self.manipulator.state.value}}}

@@ -1,0 +1,1 @@
+"""robot: see docs/architecture.md."""

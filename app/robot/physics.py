@@ -1,0 +1,134 @@
+"""The PyBullet world: one client, the arm, a fixed step. Only the loop steps it.
+
+Joint vectors here are over the arm's chain (the RobotModel's order), shape (n,), [rad] and [rad/s];
+the gripper is reported as a finger travel [m] per finger (both fingers move together).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet
+import pybullet_data
+from pybullet_utils.bullet_client import BulletClient
+
+from app.core.errors import ModelError
+from app.robot.robot_model import RobotModel
+
+
+@dataclass(frozen=True)
+class JointState:
+    """Measured chain state: angles [rad] (n,), speeds [rad/s] (n,), applied efforts [N m] (n,), and the
+    mean finger travel [m] from the closed stop (0 for an arm without fingers)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    effort: np.ndarray
+    finger_travel_m: float = 0.0
+
+
+class Sim:
+    """A PyBullet client holding the arm (fixed base) with the default joint motors disabled.
+
+    Args:
+        robot: the kinematic model whose chain names the controlled joints.
+        physics_dt_s: fixed physics step [s].
+        gui: open PyBullet's GUI instead of DIRECT.
+        num_substeps: Bullet sub-steps per physics step (for stiff contact worlds).
+    """
+
+    def __init__(self, robot: RobotModel, physics_dt_s: float = 1e-3, gui: bool = False,
+                 num_substeps: int = 0) -> None:
+        self.robot = robot
+        self.dt_s = physics_dt_s
+        self.client = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        c = self.client
+        c.setAdditionalSearchPath(pybullet_data.getDataPath())
+        c.setGravity(0, 0, -9.81)
+        c.setPhysicsEngineParameter(fixedTimeStep=physics_dt_s, numSubSteps=num_substeps,
+                                    deterministicOverlappingPairs=1)
+        self.floor_id = c.loadURDF("plane.urdf")
+        self.arm_id = c.loadURDF(str(robot.urdf_path), useFixedBase=True,
+                                 flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        index = {c.getJointInfo(self.arm_id, i)[1].decode(): i for i in range(c.getNumJoints(self.arm_id))}
+        link_index = {c.getJointInfo(self.arm_id, i)[12].decode(): i for i in range(c.getNumJoints(self.arm_id))}
+        missing = [name for name in robot.joint_names if name not in index]
+        if missing:
+            raise ModelError(f"PyBullet did not load joints {missing} from {robot.urdf_path}")
+        self.joint_ids = [index[name] for name in robot.joint_names]
+        self.finger_ids = [i for name, i in index.items() if name.endswith("finger_joint")]
+        full = robot.full_model  # every movable joint, in pinocchio's order (for inverse dynamics)
+        self.full_names = [full.names[j] for j in range(1, full.njoints)]
+        if full.nq != len(self.full_names) or any(name not in index for name in self.full_names):
+            raise ModelError(f"{robot.urdf_path.name}: every movable joint must be a 1-DOF joint PyBullet loads")
+        self.full_ids = [index[name] for name in self.full_names]
+        self.chain_in_full = np.array([self.full_names.index(name) for name in robot.joint_names])
+        self.fingers_in_full = np.array([self.full_names.index(n) for n in self.full_names
+                                         if n.endswith("finger_joint")], dtype=int)
+        self.tool_link_id = link_index.get(robot.tool_link, -1)
+        self.link_index = link_index
+        for i in range(c.getNumJoints(self.arm_id)):
+            c.changeDynamics(self.arm_id, i, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0)
+            c.setJointMotorControl2(self.arm_id, i, pybullet.VELOCITY_CONTROL, force=0.0)
+        self._cid = c._client  # hot-path calls go straight to pybullet (BulletClient's wrapper costs ~3 us)
+        self._contacts: tuple | None = None  # arm contact points of the current step (see arm_contact_points)
+        self.time_s = 0.0
+
+    def reset_arm(self, q: np.ndarray, finger_travel_m: float = 0.0) -> None:
+        """Teleport the arm to ``q`` [rad] at rest and the fingers to ``finger_travel_m`` [m]."""
+        for jid, value in zip(self.joint_ids, q, strict=True):
+            self.client.resetJointState(self.arm_id, jid, float(value), 0.0)
+        for jid in self.finger_ids:
+            self.client.resetJointState(self.arm_id, jid, finger_travel_m, 0.0)
+        self._contacts = None
+
+    def joint_state(self) -> JointState:
+        """Measured chain state from the simulator (the ground truth; controllers see encoders)."""
+        q, qd, _, effort = zip(*pybullet.getJointStates(self.arm_id, self.full_ids, physicsClientId=self._cid),
+                               strict=True)
+        q, qd, effort, chain = np.array(q), np.array(qd), np.array(effort), self.chain_in_full
+        fingers = float(np.mean(q[self.fingers_in_full])) if self.fingers_in_full.size else 0.0
+        return JointState(q[chain], qd[chain], effort[chain], fingers)
+
+    def full_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and speeds of every movable joint in pinocchio's full-model order, shapes (nq,)."""
+        q, qd, _, _ = zip(*pybullet.getJointStates(self.arm_id, self.full_ids, physicsClientId=self._cid),
+                          strict=True)
+        return np.array(q), np.array(qd)
+
+    def set_full_torques(self, tau: np.ndarray) -> None:
+        """Apply efforts [N m or N] to every movable joint, pinocchio's full-model order (nq,)."""
+        pybullet.setJointMotorControlArray(self.arm_id, self.full_ids, pybullet.TORQUE_CONTROL,
+                                           forces=tau.tolist(), physicsClientId=self._cid)
+
+    def set_torques(self, tau: np.ndarray) -> None:
+        """Apply chain joint torques [N m] for the next step (velocity motors must be off: force 0)."""
+        self.client.setJointMotorControlArray(self.arm_id, self.joint_ids, pybullet.TORQUE_CONTROL,
+                                              forces=list(tau))
+
+    def arm_contacts(self, ignore: set[int] | frozenset[int] = frozenset()) -> list[tuple[int, int, float]]:
+        """Contacts of the arm with other bodies now: (other body id, arm link index, normal force [N]).
+
+        Only points within 1 mm count (Bullet reports pairs up to its contact margin, ~2 cm, apart)."""
+        return [(p[2], p[3], p[9]) for p in self.arm_contact_points()
+                if p[2] != self.arm_id and p[2] not in ignore and p[8] <= 1e-3]
+
+    def arm_contact_points(self) -> tuple:
+        """PyBullet's raw contact points with the arm as body A, queried once per physics step (shared by the
+        loop's contact flag, grasping and the task metrics)."""
+        if self._contacts is None:
+            self._contacts = pybullet.getContactPoints(bodyA=self.arm_id, physicsClientId=self._cid)
+        return self._contacts
+
+    def step(self) -> None:
+        """Advance the world by one physics step."""
+        pybullet.stepSimulation(physicsClientId=self._cid)
+        self._contacts = None
+        self.time_s += self.dt_s
+
+    def close(self) -> None:
+        """Disconnect the client (safe to call twice)."""
+        if self.client is not None:
+            self.client.disconnect()
+            self.client = None  # type: ignore[assignment]

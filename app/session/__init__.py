@@ -1,0 +1,1 @@
+"""session: see docs/architecture.md."""

@@ -1,0 +1,214 @@
+"""``python main.py report FILES... [--out DIR]``: compare sessions from their recordings and metrics files.
+
+FILES are metrics JSON files (``--metrics-out``) and/or .rrd recordings; a recording and its metrics file
+count as one session when they share a stem (``X.rrd`` with ``X.json``, ``X_metrics.json`` or
+``X.metrics.json``). Writes into DIR (default ``report/``):
+
+* ``report.md`` and ``report.html``: one row per session with the columns of :data:`COLUMNS`;
+* ``completion_by_interface.png`` and ``tracking_by_interface.png``: per-driver comparison;
+* ``orientation_<session>.png`` for each recording: commanded against achieved angular velocity and the
+  orientation they integrate to, per axis, over time (the seed's Illustrations 23 and 24).
+
+Values missing from a metrics file are computed from the recording where it has them (tool path, limiter
+time, tracking, latency) and shown as "-" otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import html
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from app.core.errors import ConfigError
+
+COLUMNS: tuple[tuple[str, str], ...] = (  # (key, header)
+    ("session", "session"), ("driver", "driver"), ("world", "world"), ("resolver", "resolver"),
+    ("controller", "controller"), ("actuators", "actuators"), ("success", "success"),
+    ("completion_time_s", "completion time [s]"), ("tool_path_m", "tool path [m]"), ("collisions", "collisions"),
+    ("limiter_time_s", "limiter time [s]"), ("tracking_cosine", "twist tracking (mean cos)"),
+    ("off_axis_ratio", "off-axis ratio"), ("latency_ms", "input-to-valve latency [ms]"),
+)
+SERIES = ("/telemetry/command/twist", "/telemetry/tool/twist", "/telemetry/tool/pose",
+          "/telemetry/resolver/limiter", "/telemetry/latency/input_to_valve_s", "/telemetry/command/enable")
+
+
+@dataclass
+class Session:
+    """One compared session: its table row and, from a recording, its time series (T rows each)."""
+
+    name: str
+    row: dict[str, Any] = field(default_factory=dict)
+    series: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # path -> (times [s], values)
+
+
+def read_series(rrd: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The :data:`SERIES` entities of a recording: path -> (sim times [s] (T,), values (T, k)), time-sorted."""
+    from rerun.chunk import RrdReader
+
+    parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    for chunk in RrdReader(rrd).stream():
+        if chunk.entity_path not in SERIES:
+            continue
+        batch = chunk.to_record_batch()
+        if "sim_time" not in batch.schema.names or "Scalars:scalars" not in batch.schema.names:
+            continue
+        times = np.asarray(batch.column("sim_time").cast("int64").to_pylist(), dtype=float) / 1e9
+        values = np.array(batch.column("Scalars:scalars").to_pylist(), dtype=float)
+        parts.setdefault(chunk.entity_path, []).append((times, values))
+    out = {}
+    for path, chunks in parts.items():
+        times = np.concatenate([t for t, _ in chunks])
+        values = np.concatenate([v for _, v in chunks])
+        order = np.argsort(times, kind="stable")
+        out[path] = (times[order], values[order])
+    return out
+
+
+def _metrics_file(rrd: Path) -> Path | None:
+    for candidate in (rrd.with_suffix(".json"), rrd.with_name(rrd.stem + "_metrics.json"),
+                      rrd.with_name(rrd.stem + ".metrics.json")):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _row_from_metrics(m: dict[str, Any]) -> dict[str, Any]:
+    track = m.get("twist_tracking") or {}
+    latency = m.get("input_to_valve_latency_s") or {}
+    dt = m["sim_time_s"] / m["control_ticks"] if m.get("control_ticks") else None
+    limiter = sum((m.get("limiter_ticks") or {}).values()) * dt if dt else None
+    return {"driver": m.get("driver"), "world": m.get("world"), "resolver": m.get("resolver"),
+            "controller": m.get("controller"), "actuators": m.get("actuators"), "success": m.get("success"),
+            "completion_time_s": m.get("completion_time_s"), "tool_path_m": m.get("tool_path_m"),
+            "collisions": m.get("collisions"), "limiter_time_s": limiter, "tracking_cosine": track.get("mean_cosine"),
+            "off_axis_ratio": track.get("off_axis_ratio"),
+            "latency_ms": 1e3 * latency["mean"] if latency.get("mean") is not None else None}
+
+
+def _row_from_series(series: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict[str, Any]:
+    """Row values computable from the recording alone."""
+    row: dict[str, Any] = {}
+    if "/telemetry/tool/pose" in series:
+        pos = series["/telemetry/tool/pose"][1][:, :3]
+        row["tool_path_m"] = float(np.sum(np.linalg.norm(np.diff(pos, axis=0), axis=1)))
+    if "/telemetry/resolver/limiter" in series:
+        t, v = series["/telemetry/resolver/limiter"]
+        row["limiter_time_s"] = float(np.sum(v[:, 0] > 0) * np.median(np.diff(t))) if t.size > 1 else 0.0
+    if "/telemetry/command/twist" in series and "/telemetry/tool/twist" in series:
+        c, a = series["/telemetry/command/twist"][1], series["/telemetry/tool/twist"][1]
+        n = min(len(c), len(a))
+        c, a = c[:n], a[:n]
+        moving = (np.linalg.norm(c, axis=1) > 1e-9) & (np.linalg.norm(a, axis=1) > 1e-12)
+        if np.any(moving):
+            cos = np.sum(c[moving] * a[moving], axis=1) / np.linalg.norm(c[moving], axis=1) / np.linalg.norm(
+                a[moving], axis=1)
+            row["tracking_cosine"] = float(np.mean(cos))
+    if "/telemetry/latency/input_to_valve_s" in series and "/telemetry/command/enable" in series:
+        lat, en = series["/telemetry/latency/input_to_valve_s"][1][:, 0], series["/telemetry/command/enable"][1][:, 0]
+        n = min(len(lat), len(en))
+        if np.any(en[:n] > 0):
+            row["latency_ms"] = 1e3 * float(np.mean(lat[:n][en[:n] > 0]))
+    return row
+
+
+def _row_from_command_log(rrd: Path) -> dict[str, Any]:
+    """Plugin names from the command log's header next to a recording without a metrics file."""
+    from app.core.command_log import default_log_path
+
+    log = default_log_path(rrd)
+    if not log.is_file():
+        return {}
+    header = json.loads(log.read_text().split("\n", 1)[0])
+    row = {k: header.get(k) for k in ("driver", "world", "resolver", "actuators", "controller")}
+    if row["actuators"] == "ideal":
+        row["controller"] = None  # the ideal backend has no joint controller (as in the metrics file)
+    return row
+
+
+def load_sessions(files: list[Path]) -> list[Session]:
+    """Group FILES into sessions (see module docstring), in the order given."""
+    sessions: dict[Path, Session] = {}
+    for path in files:
+        if not path.is_file():
+            raise ConfigError(f"{path} does not exist; pass metrics files (--metrics-out) and/or .rrd recordings")
+        if path.suffix == ".rrd":
+            metrics = _metrics_file(path)
+            key = metrics or path
+            s = sessions.setdefault(key, Session(path.stem))
+            s.series = read_series(path)
+            if metrics is not None and not s.row:
+                s.row = _row_from_metrics(json.loads(metrics.read_text()))
+            elif not s.row:
+                s.row = _row_from_command_log(path)
+        elif path.suffix == ".json":
+            s = sessions.setdefault(path, Session(path.stem.removesuffix("_metrics").removesuffix(".metrics")))
+            data = json.loads(path.read_text())
+            if "driver" not in data or "sim_time_s" not in data:
+                raise ConfigError(f"{path} is not a session metrics file (no driver / sim_time_s)")
+            s.row = _row_from_metrics(data)
+        else:
+            raise ConfigError(f"{path}: expected a .json metrics file or a .rrd recording")
+    out = list(sessions.values())
+    for s in out:
+        for key, value in _row_from_series(s.series).items():
+            if s.row.get(key) is None:
+                s.row[key] = value
+        s.row["session"] = s.name
+    return out
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4f}" if abs(value) < 10 else f"{value:.1f}"
+    return str(value)
+
+
+def markdown_table(sessions: list[Session]) -> str:
+    """The comparison table as GitHub Markdown."""
+    lines = ["| " + " | ".join(h for _, h in COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(_cell(s.row.get(k)) for k, _ in COLUMNS) + " |" for s in sessions]
+    return "\n".join(lines)
+
+
+def html_page(sessions: list[Session], images: list[str]) -> str:
+    """A standalone HTML page: the table and the plots."""
+    head = "".join(f"<th>{html.escape(h)}</th>" for _, h in COLUMNS)
+    rows = "".join("<tr>" + "".join(f"<td>{html.escape(_cell(s.row.get(k)))}</td>" for k, _ in COLUMNS) + "</tr>"
+                   for s in sessions)
+    figs = "".join(f'<figure><img src="{html.escape(i)}" alt="{html.escape(i)}"><figcaption>{html.escape(i)}'
+                   "</figcaption></figure>" for i in images)
+    return ("<!doctype html><html><head><meta charset='utf-8'><title>Session comparison</title><style>"
+            "body{font-family:sans-serif}table{border-collapse:collapse}td,th{border:1px solid #999;"
+            "padding:3px 8px;text-align:right}img{max-width:100%}</style></head><body><h1>Session comparison</h1>"
+            f"<table><tr>{head}</tr>{rows}</table>{figs}</body></html>\n")
+
+
+def main(argv: list[str]) -> int:
+    """Entry point of ``python main.py report``."""
+    from app.tools.report_plots import plot_by_interface, plot_orientation
+
+    p = argparse.ArgumentParser(prog="python main.py report", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("files", type=Path, nargs="+", help="metrics JSON files and/or .rrd recordings")
+    p.add_argument("--out", type=Path, default=Path("report"), help="output folder (default report/)")
+    args = p.parse_args(argv)
+    sessions = load_sessions(args.files)
+    args.out.mkdir(parents=True, exist_ok=True)
+    images = plot_by_interface(sessions, args.out)
+    images += [plot_orientation(s, args.out) for s in sessions if "/telemetry/command/twist" in s.series]
+    table = markdown_table(sessions)
+    body = "\n".join(f"![{i}]({i})" for i in images)
+    (args.out / "report.md").write_text(f"# Session comparison\n\n{table}\n\n{body}\n")
+    (args.out / "report.html").write_text(html_page(sessions, images))
+    print(table)
+    print(f"report: {args.out / 'report.md'}, {args.out / 'report.html'} and {len(images)} plots")
+    return 0
