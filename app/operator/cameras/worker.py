@@ -1,4 +1,4 @@
-"""Entry point of a render process: ``python -m app.operator.cameras.worker FD RENDERER QUALITY NICENESS`` (render.py)."""
+"""Render process entry point: ``python -m app.operator.cameras.worker FD RENDERER QUALITY NICENESS``."""
 
 import sys
 
