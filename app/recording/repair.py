@@ -3,14 +3,19 @@
 A session killed with SIGKILL leaves an .rrd without its footer (``rerun rrd verify`` rejects it) and
 with many small chunks. ``rerun rrd optimize`` reads every complete message, compacts the chunks and
 writes a new file with a footer. The Rerun CLI is the one installed next to this Python (the venv's
-``bin/rerun``), else ``rerun`` on PATH. Without ``-o`` the repaired file replaces FILE (the original is
-kept as FILE.broken until the repaired one is written).
+``bin/rerun``), else ``rerun`` on PATH.
+
+Only Rerun recordings are touched: a file that does not start with Rerun's stream header (``RRF``), or whose
+repaired copy holds no data, is refused with an error and left as it was. Without ``-o`` the repaired file
+replaces FILE only after the copy was written and read back; with ``-o OUT`` the session's command log
+(``FILE.commands.jsonl``) is copied next to OUT so ``--driver replay --replay-from OUT`` still finds it.
 """
 
 from __future__ import annotations
 
 import argparse
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -31,14 +36,59 @@ def rerun_cli() -> str:
     return found
 
 
+MAGIC = b"RRF"  # every Rerun stream (.rrd) starts with "RRF" and a format digit
+MIN_BYTES = 16  # the stream header alone; a shorter file holds nothing to recover
+
+
+def check_recording(path: Path) -> None:
+    """Raise :class:`ConfigError` unless ``path`` is a file that starts like a Rerun recording."""
+    if path.is_dir():
+        raise ConfigError(f"{path} is a directory; pass the .rrd file of the session")
+    if not path.is_file():
+        raise ConfigError(f"{path} does not exist; pass the .rrd of the killed session")
+    with path.open("rb") as fh:
+        head = fh.read(MIN_BYTES)
+    if len(head) < MIN_BYTES or not head.startswith(MAGIC):
+        what = "is empty" if not head else f"is not a Rerun recording (it does not start with {MAGIC.decode()})"
+        raise ConfigError(f"{path} {what}; nothing was changed. Pass the .rrd a session wrote")
+
+
+def _run(argv: list[str], timeout_s: float) -> subprocess.CompletedProcess:
+    """Run the Rerun CLI; on Ctrl-C or a timeout the child is killed and waited for (no orphan)."""
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            stdin=subprocess.DEVNULL)
+    try:
+        out, err = proc.communicate(timeout=timeout_s)
+    except BaseException:
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        try:
+            proc.kill()
+            proc.communicate()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        raise
+    return subprocess.CompletedProcess(argv, proc.returncode, out, err)
+
+
 def optimize(src: Path, dst: Path, timeout_s: float = 600.0) -> None:
     """``rerun rrd optimize SRC -o DST``, retried with ``--continue-on-error`` for a torn last message."""
     base = [rerun_cli(), "rrd", "optimize", str(src), "-o", str(dst)]
-    out = subprocess.run(base, capture_output=True, text=True, timeout=timeout_s)
+    out = _run(base, timeout_s)
     if out.returncode != 0:
-        out = subprocess.run([*base, "--continue-on-error"], capture_output=True, text=True, timeout=timeout_s)
+        out = _run([*base, "--continue-on-error"], timeout_s)
     if out.returncode != 0 or not dst.is_file():
-        raise RepairError(f"rerun rrd optimize failed on {src} (exit {out.returncode}):\n{out.stderr[-2000:]}")
+        raise RepairError(f"rerun rrd optimize failed on {src} (exit {out.returncode}); {src} is unchanged:\n"
+                          f"{out.stderr[-2000:]}")
+
+
+def count_chunks(path: Path) -> int:
+    """Number of data chunks Rerun reads from ``path`` (0 for a recording with no data)."""
+    from rerun.chunk import RrdReader
+
+    try:
+        return sum(1 for _ in RrdReader(path).stream())
+    except Exception as exc:  # an unreadable stream has nothing usable
+        raise RepairError(f"{path} cannot be read back ({type(exc).__name__}: {exc})") from None
 
 
 def verify(path: Path, timeout_s: float = 600.0) -> tuple[bool, str]:
@@ -48,30 +98,43 @@ def verify(path: Path, timeout_s: float = 600.0) -> tuple[bool, str]:
     return out.returncode == 0, (out.stdout + out.stderr).strip()
 
 
-def repair(src: Path, dst: Path | None = None) -> Path:
-    """Repair ``src`` into ``dst`` (None: in place, keeping ``src`` as ``.broken`` until done); returns the path."""
-    if not src.is_file():
-        raise ConfigError(f"{src} does not exist; pass the .rrd of the killed session")
+def repair(src: Path, dst: Path | None = None, check_data: bool = True) -> Path:
+    """Repair ``src`` into ``dst`` (None: in place, atomically once the copy is whole); returns the path.
+
+    ``check_data`` reads the copy back and refuses one with no data chunks (off for compacting a finished session).
+    """
+    check_recording(src)
     if dst is not None:
-        optimize(src, dst)
-        return dst
-    tmp = src.with_suffix(".repairing.rrd")
+        if dst.resolve() == src.resolve():
+            dst = None
+        elif dst.exists():
+            raise ConfigError(f"{dst} exists; choose another -o path or remove it first")
+    out = src.with_suffix(".repairing.rrd") if dst is None else dst
     try:
-        optimize(src, tmp)
-    except BaseException:  # interrupted or failed: SRC is untouched, drop the partial copy
-        tmp.unlink(missing_ok=True)
+        optimize(src, out)
+        if check_data and count_chunks(out) == 0:
+            raise RepairError(f"{src} holds no recorded data (it ends inside its header); it was left unchanged")
+    except BaseException:  # failed or interrupted: SRC is untouched, drop the partial copy
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        try:
+            out.unlink(missing_ok=True)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
         raise
-    src.replace(src.with_suffix(".broken"))
-    tmp.replace(src)
-    src.with_suffix(".broken").unlink()
-    return src
+    if dst is None:
+        out.replace(src)  # atomic: SRC is the old file or the repaired one, never neither
+        return src
+    log = src.with_suffix(".commands.jsonl")
+    if log.is_file() and not dst.with_suffix(".commands.jsonl").exists():
+        shutil.copyfile(log, dst.with_suffix(".commands.jsonl"))
+    return dst
 
 
 def compact(path: Path) -> tuple[int, int]:
     """Compact a finished recording in place (fewer, larger, compressed chunks: about half the size of the
     live file, which flushes every 0.09 s for crash safety); returns its size before and after [bytes]."""
     before = path.stat().st_size
-    repair(path)
+    repair(path, check_data=False)
     return before, path.stat().st_size
 
 
