@@ -75,3 +75,28 @@ def test_in_place_repair_replaces_the_file_only_when_whole(tmp_path, recording) 
     repair(torn)
     assert count_chunks(torn) > 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["torn.rrd"]
+
+
+@pytest.mark.parametrize("content", [b"", b"notes\n", os.urandom(2048)])
+def test_report_names_a_file_that_is_no_recording(tmp_path, content, capsys) -> None:
+    bad = tmp_path / "bad.rrd"
+    bad.write_bytes(content)
+    assert cli_main(["report", str(bad), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and str(bad) in err
+
+
+def test_report_on_a_torn_recording_suggests_repair_or_reads_what_is_whole(tmp_path, recording, capsys) -> None:
+    torn = tmp_path / "torn.rrd"
+    data = recording.read_bytes()
+    torn.write_bytes(data[: len(data) // 2])
+    code = cli_main(["report", str(torn), "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err.strip()
+    assert code == 0 or ("repair" in err and err.count("\n") == 0)
+
+
+def test_report_refuses_an_out_path_that_is_a_file(tmp_path, recording, capsys) -> None:
+    out = tmp_path / "out.md"
+    out.write_text("keep\n")
+    assert cli_main(["report", str(recording), "--out", str(out)]) == 2
+    assert out.read_text() == "keep\n"

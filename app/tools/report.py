@@ -50,8 +50,16 @@ def read_series(rrd: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The :data:`SERIES` entities of a recording: path -> (sim times [s] (T,), values (T, k)), time-sorted."""
     from rerun.chunk import RrdReader
 
+    from app.recording.repair import check_recording
+
+    check_recording(rrd)
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
-    for chunk in RrdReader(rrd).stream():
+    try:
+        chunks = list(RrdReader(rrd).stream())
+    except Exception as exc:  # a torn stream (killed session) or a damaged file
+        raise ConfigError(f"{rrd} cannot be read ({type(exc).__name__}: {str(exc)[:200]}); if its session was "
+                          f"killed, mend it first with: python main.py repair '{rrd}'") from None
+    for chunk in chunks:
         if chunk.entity_path not in SERIES:
             continue
         batch = chunk.to_record_batch()
@@ -123,11 +131,28 @@ def _row_from_command_log(rrd: Path) -> dict[str, Any]:
     log = default_log_path(rrd)
     if not log.is_file():
         return {}
-    header = json.loads(log.read_text().split("\n", 1)[0])
+    try:
+        header = json.loads(log.read_bytes().split(b"\n", 1)[0])
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return {}  # not a command log: the row keeps "-" for the plugin names
+    if not isinstance(header, dict):
+        return {}
     row = {k: header.get(k) for k in ("driver", "world", "resolver", "actuators", "controller")}
     if row["actuators"] == "ideal":
         row["controller"] = None  # the ideal backend has no joint controller (as in the metrics file)
     return row
+
+
+def _read_metrics(path: Path) -> dict[str, Any]:
+    """A metrics JSON file, or a one-line error naming it."""
+    try:
+        data = json.loads(path.read_bytes())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path} is not a metrics JSON file ({type(exc).__name__}); pass the file "
+                          "--metrics-out wrote") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path} is not a session metrics file (its JSON is not an object)")
+    return data
 
 
 def load_sessions(files: list[Path]) -> list[Session]:
@@ -142,12 +167,12 @@ def load_sessions(files: list[Path]) -> list[Session]:
             s = sessions.setdefault(key, Session(path.stem))
             s.series = read_series(path)
             if metrics is not None and not s.row:
-                s.row = _row_from_metrics(json.loads(metrics.read_text()))
+                s.row = _row_from_metrics(_read_metrics(metrics))
             elif not s.row:
                 s.row = _row_from_command_log(path)
         elif path.suffix == ".json":
             s = sessions.setdefault(path, Session(path.stem.removesuffix("_metrics").removesuffix(".metrics")))
-            data = json.loads(path.read_text())
+            data = _read_metrics(path)
             if "driver" not in data or "sim_time_s" not in data:
                 raise ConfigError(f"{path} is not a session metrics file (no driver / sim_time_s)")
             s.row = _row_from_metrics(data)
@@ -201,6 +226,8 @@ def main(argv: list[str]) -> int:
     p.add_argument("files", type=Path, nargs="+", help="metrics JSON files and/or .rrd recordings")
     p.add_argument("--out", type=Path, default=Path("report"), help="output folder (default report/)")
     args = p.parse_args(argv)
+    if args.out.exists() and not args.out.is_dir():
+        raise ConfigError(f"--out {args.out} is a file; pass a folder for the report (it is created if missing)")
     sessions = load_sessions(args.files)
     args.out.mkdir(parents=True, exist_ok=True)
     images = plot_by_interface(sessions, args.out)
