@@ -53,6 +53,10 @@ class JointCalibration:
                 raise ConfigError(f"{name} must be a finite number, got {value!r}")
         if not 0.0 < abs(self.scale) <= 10.0:
             raise ConfigError(f"scale must be non-zero with |scale| <= 10, got {self.scale!r}")
+        if not abs(self.zero_rad) <= 2 * math.pi:
+            raise ConfigError(f"zero_rad must be a slave joint angle within +-2 pi rad, got {self.zero_rad!r}")
+        if not 0.0 <= self.offset_counts < COUNTS_PER_TURN:
+            raise ConfigError(f"offset_counts must be in [0, {COUNTS_PER_TURN}) counts, got {self.offset_counts!r}")
 
 
 def default_channels(joint_names: tuple[str, ...]) -> list[int | None]:
@@ -68,6 +72,14 @@ class Calibration:
 
     joint_names: tuple[str, ...]
     joints: tuple[JointCalibration, ...]
+
+    def __post_init__(self) -> None:
+        channels = [j.channel for j in self.joints if j.channel is not None]
+        shared = sorted({c for c in channels if channels.count(c) > 1})
+        if shared:
+            names = [n for n, j in zip(self.joint_names, self.joints, strict=True) if j.channel in shared]
+            raise ConfigError(f"encoder channel(s) {shared} drive more than one joint ({', '.join(names)}); "
+                              "give each joint its own channel or null")
 
     def targets(self, counts: np.ndarray) -> np.ndarray:
         """Slave joint targets [rad], shape (n,), from the latest valid counts per channel, shape (7,)."""
@@ -105,7 +117,10 @@ class Calibration:
                 joints.append(JointCalibration(**entry))
             except (TypeError, ConfigError) as exc:
                 raise ConfigError(f"{path}: joint {name}: {exc}; {redo}") from exc
-        return cls(tuple(joint_names), tuple(joints))
+        try:
+            return cls(tuple(joint_names), tuple(joints))
+        except ConfigError as exc:
+            raise ConfigError(f"{path}: {exc}; {redo}") from exc
 
 
 def capture(samples: np.ndarray, joint_names: tuple[str, ...], home: np.ndarray, max_spread_counts: float,

@@ -24,6 +24,7 @@ from drivers.master_arm.protocol import N_ENCODERS, Deframer, Frame, FrameError,
 from drivers.master_arm.protocol import word_error as encoder_error
 
 READ_CHUNK_BYTES = 4096
+MAX_SEQ_GAP = 1000  # frames a sequence may skip (5 s at 200 Hz); a larger jump is a restart or a forged frame
 CLOCK_DRIFT = 200e-6  # microcontroller vs host clock rate error [s/s] the arrival-time estimate tolerates
 
 
@@ -67,6 +68,8 @@ class MasterArmDriver(Driver):
         self._valid_t = np.full(N_ENCODERS, -np.inf)  # monotonic time [s] of each encoder's last valid word
         self._frame_t = -np.inf  # monotonic time [s] the newest valid frame was read
         self._last: Frame | None = None
+        self._jump: Frame | None = None  # a frame that broke the sequence, kept until the next one confirms it
+        self._buttons_valid = False  # the newest frame's buttons count: at least one encoder word it carries is valid
         self._frame_dt_s = 0.0
         self._mcu_s = 0.0  # unwrapped microcontroller time [s] of the newest frame
         self._offset_s: float | None = None  # min over frames of (read time - mcu time) [s]: the fastest delivery
@@ -166,7 +169,12 @@ class MasterArmDriver(Driver):
             if delta == 0:
                 self._counts["seq_duplicates"] += 1
                 return False
-            if delta < 32768:
+            if delta > MAX_SEQ_GAP and not self._confirms_jump(frame):
+                self._counts["seq_jumps"] += 1  # one frame off the sequence is not trusted (a glitch or forged)
+                self._jump = frame
+                return False
+            self._jump = None
+            if delta <= MAX_SEQ_GAP:
                 self._counts["seq_lost_frames"] += delta - 1
                 dt_us = (frame.timestamp_us - last.timestamp_us) % (1 << 32)
                 self._frame_dt_s += 0.1 * (dt_us / delta * 1e-6 - self._frame_dt_s)  # EWMA of the frame period
@@ -178,7 +186,13 @@ class MasterArmDriver(Driver):
         self._counts["frames_ok"] += 1
         return True
 
+    def _confirms_jump(self, frame: Frame) -> bool:
+        """True when ``frame`` continues the sequence of the last out-of-sequence frame (a real restart)."""
+        jump = self._jump
+        return jump is not None and 0 < (frame.seq - jump.seq) % 65536 <= MAX_SEQ_GAP
+
     def _accept(self, frame: Frame, t: float) -> None:
+        valid = np.zeros(N_ENCODERS, dtype=bool)
         for channel, word in enumerate(frame.words):
             error = encoder_error(word)
             if error:
@@ -187,6 +201,13 @@ class MasterArmDriver(Driver):
             else:
                 self._angles[channel] = word_angle_counts(word)
                 self._valid_t[channel] = t
+                valid[channel] = True
+        # buttons ride in the same frame as the encoder words: a frame whose used words are all invalid is not
+        # trusted for the dead-man either (one bad word holds only its joint; before calibration every channel counts)
+        used = self._channels if self._channels.size else np.arange(N_ENCODERS)
+        self._buttons_valid = bool(np.any(valid[used]))
+        if not self._buttons_valid:
+            self._counts["untrusted_buttons"] += 1
         self._frame_t = t
         # Arrival estimate: frames that sat in OS buffers show a larger (read - mcu) gap than the fastest one did.
         gap = t - self._mcu_s
@@ -222,6 +243,8 @@ class MasterArmDriver(Driver):
         self._fault = fault
         if fault or self._last is None or not np.all(np.isfinite(self._valid_t[self._channels])):  # not all read yet
             self._armed = False
+            return stop_command(now_s)
+        if not self._buttons_valid:  # hold still on a frame with invalid encoder words; the press stays armed
             return stop_command(now_s)
         actuate = self._last.actuate
         self._armed = self._armed or not actuate  # a fresh press is needed after connect or a fault

@@ -119,12 +119,16 @@ class SerialOut:
         self._link.close()
 
 
+MAX_RATE_HZ = 2000.0  # frames per second the emulator streams at most (the firmware sends 200)
+
+
 class Streamer:
     """Streams ``emulator`` frames into ``out`` at ``rate_hz`` from a background thread (start/stop)."""
 
     def __init__(self, emulator: MasterArmEmulator, out: PtyPort | SerialOut, rate_hz: float = 200.0) -> None:
         self.emulator, self.out, self.rate_hz = emulator, out, rate_hz
-        self.frames = self.lost = 0
+        self.frames = self.lost = 0  # frames: the schedule's position; sent: frames actually written
+        self.sent = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="master-arm-emulator", daemon=True)
         self._start = time.monotonic()
@@ -137,6 +141,7 @@ class Streamer:
                 continue
             self.lost += not self.out.write(self.emulator.wire_bytes(time.monotonic() - self._start))
             self.frames += 1
+            self.sent += 1
             if wait < -0.1:  # fell behind (suspended?): resume the schedule instead of bursting frames
                 self.frames = int((time.monotonic() - self._start) * self.rate_hz) + 1
 
@@ -186,13 +191,24 @@ def main(argv: list[str]) -> int:
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    if not args.rate > 0:
-        print("error: --rate must be > 0 [Hz]", file=sys.stderr)
+    problems = [f"--rate must be a number of frames per second in (0, {MAX_RATE_HZ:g}] [Hz], got {args.rate:g}"
+                * (not 0 < args.rate <= MAX_RATE_HZ),
+                f"--duration must be a finite number of seconds > 0, got {args.duration:g}"
+                * (args.duration is not None and not 0 < args.duration < math.inf),
+                f"--hold must be a finite number of seconds >= 0, got {args.hold:g}" * (not 0 <= args.hold < math.inf),
+                f"--noise must be a count >= 0, got {args.noise}" * (args.noise < 0)]
+    if any(problems):
+        print(f"error: {next(p for p in problems if p)}", file=sys.stderr)
         return 2
     keyboard = KeyboardArm() if args.script == "keyboard" else None
     emulator = MasterArmEmulator(keyboard or SCRIPTS[args.script], faults, noise_counts=args.noise,
                                  hold_s=args.hold, seed=args.seed)
-    out = PtyPort() if args.port is None else SerialOut(args.port, args.baud)
+    try:
+        out = PtyPort() if args.port is None else SerialOut(args.port, args.baud)
+    except (OSError, ValueError) as exc:  # serial.SerialException is an OSError
+        print(f"error: cannot open --port {args.port}: {exc}; pass a serial device or omit --port for a "
+              "pseudo-terminal", file=sys.stderr)
+        return 2
     print(f"master-arm emulator: {args.rate:g} Hz on {out.name}; connect with --driver master_arm "
           f"--serial-port {out.name}", flush=True)
     streamer = Streamer(emulator, out, args.rate).start()
@@ -221,7 +237,8 @@ def main(argv: list[str]) -> int:
         if old_tty is not None:
             termios.tcsetattr(sys.stdin, termios.TCSADRAIN, old_tty)
         out.close()
-    print(f"master-arm emulator: {streamer.frames} frames, {streamer.lost} lost in a full output buffer", flush=True)
+    print(f"master-arm emulator: {streamer.sent} frames sent, {streamer.lost} lost in a full output buffer",
+          flush=True)
     return 0
 
 if __name__ == "__main__":
