@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from app.core.command import OperatorCommand
-from app.core.errors import ConfigError
+from app.core.errors import ConfigError, HmmError
 
 FORMAT, VERSION = "hmm-commands", 1  # the header of every log (see module docstring)
 DEFAULTS = OperatorCommand(timestamp_s=0.0)
@@ -69,16 +69,21 @@ def resolve_log_path(path: Path) -> Path:
 
 
 def read_log(path: Path) -> CommandLog:
-    """Parse a command log (a truncated last line from a killed session is ignored)."""
+    """Parse a command log (a truncated last line from a killed session is ignored); ConfigError names the line."""
     path = resolve_log_path(Path(path))
-    lines = path.read_text().splitlines()
+    try:
+        lines = path.read_bytes().decode("utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path} is not a command log (not UTF-8 text at byte {exc.start}); pass the "
+                          ".commands.jsonl a recorded session wrote") from None
     try:
         header = json.loads(lines[0])
     except (IndexError, json.JSONDecodeError):
         raise ConfigError(f"{path} is not a command log: its first line is not a JSON header") from None
-    if header.get("format") != FORMAT or header.get("version") != VERSION:
-        raise ConfigError(f"{path}: format {header.get('format')!r} version {header.get('version')!r}; "
-                          f"expected {FORMAT!r} version {VERSION}")
+    if not isinstance(header, dict) or header.get("format") != FORMAT or header.get("version") != VERSION:
+        found = header if not isinstance(header, dict) else (header.get("format"), header.get("version"))
+        raise ConfigError(f"{path}: header {found!r} is not format {FORMAT!r} version {VERSION}; pass a "
+                          "command log a session of this version wrote")
     times, commands, health, state = [], [], [], "ok"
     for number, text in enumerate(lines[1:], start=2):
         try:
@@ -86,9 +91,13 @@ def read_log(path: Path) -> CommandLog:
         except json.JSONDecodeError:
             if number == len(lines):  # the session was killed mid-write
                 break
-            raise ConfigError(f"{path}:{number}: not a JSON line") from None
-        state = entry.get("h", state)
-        times.append(float(entry["t"]))
-        commands.append(command_from_dict(entry["c"]))
+            raise ConfigError(f"{path}:{number}: not a JSON line; the log is damaged (re-record the session)") from None
+        try:
+            state = str(entry.get("h", state))
+            times.append(float(entry["t"]))
+            commands.append(command_from_dict(entry["c"]))
+        except (AttributeError, KeyError, TypeError, ValueError, HmmError) as exc:
+            raise ConfigError(f"{path}:{number}: not a command line ({type(exc).__name__}: {exc}); "
+                              "the log is damaged (re-record the session)") from None
         health.append(state)
     return CommandLog(header, np.asarray(times), tuple(commands), tuple(health))
