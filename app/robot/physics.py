@@ -57,16 +57,16 @@ class Sim:
         if missing:
             raise ModelError(f"PyBullet did not load joints {missing} from {robot.urdf_path}")
         self.joint_ids = [index[name] for name in robot.joint_names]
-        self.finger_ids = [i for name, i in index.items() if name.endswith("finger_joint")]
+        self.tool_link_id = link_index.get(robot.tool_link, -1)
+        self.finger_names = self._find_fingers(index, set(robot.joint_names))
+        self.finger_ids = [index[name] for name in self.finger_names]
         full = robot.full_model  # every movable joint, in pinocchio's order (for inverse dynamics)
         self.full_names = [full.names[j] for j in range(1, full.njoints)]
         if full.nq != len(self.full_names) or any(name not in index for name in self.full_names):
             raise ModelError(f"{robot.urdf_path.name}: every movable joint must be a 1-DOF joint PyBullet loads")
         self.full_ids = [index[name] for name in self.full_names]
         self.chain_in_full = np.array([self.full_names.index(name) for name in robot.joint_names])
-        self.fingers_in_full = np.array([self.full_names.index(n) for n in self.full_names
-                                         if n.endswith("finger_joint")], dtype=int)
-        self.tool_link_id = link_index.get(robot.tool_link, -1)
+        self.fingers_in_full = np.array([self.full_names.index(n) for n in self.finger_names], dtype=int)
         self.link_index = link_index
         for i in range(c.getNumJoints(self.arm_id)):
             c.changeDynamics(self.arm_id, i, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0)
@@ -74,6 +74,28 @@ class Sim:
         self._cid = c._client  # hot-path calls go straight to pybullet (BulletClient's wrapper costs ~3 us)
         self._contacts: tuple | None = None  # arm contact points of the current step (see arm_contact_points)
         self.time_s = 0.0
+
+    def _find_fingers(self, index: dict[str, int], chain: set[str]) -> list[str]:
+        """Gripper fingers by structure, whatever their names: the prismatic joints off the chain below the hand,
+        the last moving link the tool link is rigidly fixed to. An arm without such joints has no gripper."""
+        c = self.client
+        info = {i: c.getJointInfo(self.arm_id, i) for i in index.values()}
+        parents = {i: row[16] for i, row in info.items()}  # PyBullet: link i hangs from joint i
+        tool = self.tool_link_id
+        while tool != -1 and info[tool][2] == pybullet.JOINT_FIXED:
+            tool = parents[tool]
+        self.hand_link_id = tool  # the link the fingers and the tool hang from (PyBullet link index; -1: base)
+
+        def below_tool(link: int) -> bool:
+            while link != -1:
+                if link == tool:
+                    return True
+                link = parents[link]
+            return False
+
+        return [name for name, i in sorted(index.items(), key=lambda kv: kv[1])
+                if name not in chain and info[i][2] == pybullet.JOINT_PRISMATIC and tool != -1
+                and below_tool(parents[i])]
 
     def reset_arm(self, q: np.ndarray, finger_travel_m: float = 0.0) -> None:
         """Teleport the arm to ``q`` [rad] at rest and the fingers to ``finger_travel_m`` [m]."""

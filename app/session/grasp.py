@@ -124,11 +124,12 @@ class GraspManager:
         self.sim = sim
         self.config = config or GraspConfig()
         self.objects = {(o.body_id, o.link_index): o for o in objects if o.graspable}
-        self.palm = sim.link_index.get("palm", sim.tool_link_id)
+        self.palm = sim.hand_link_id
         fingers = sorted(sim.finger_ids)
-        if len(fingers) != 2:
-            raise ConfigError(f"grasping needs an arm with two finger joints; {sim.robot.urdf_path.name} has "
-                              f"{len(fingers)}")
+        # grasping needs a two-finger gripper; an arm without one is still teleoperated (gripper-free tasks)
+        self.enabled = len(fingers) == 2
+        self.reason = "" if self.enabled else (f"grasping off: {sim.robot.urdf_path.name} has {len(fingers)} "
+                                               "finger joints below its tool link, a gripper needs 2")
         self.fingers = tuple(fingers)
         self.payload = Payload(sim)
         self.held: WorldBody | None = None
@@ -153,6 +154,8 @@ class GraspManager:
 
     def update(self, gripper: Gripper, points: Sequence[tuple]) -> list[GraspEvent]:
         """One control tick: ``gripper`` request and the arm's contact points (``getContactPoints(bodyA=arm)``)."""
+        if not self.enabled:
+            return []
         left, right = (set() for _ in range(2))
         for p in points:
             key = (p[2], p[4])
