@@ -130,8 +130,8 @@ def open_first_spacemouse() -> tuple[HidDevice, str]:
     found = [d for d in hid.enumerate() if (d["vendor_id"], d["product_id"]) in PRODUCTS]
     if not found:
         raise DriverError("no 3Dconnexion SpaceMouse found (USB vendor 046d or 256f); plug it in and check that "
-                          "your user may open it (Linux: a udev rule for the USB device, see the README), "
-                          "or pick another --driver")
+                          "your user may open it (Linux: a udev rule for the USB device, see "
+                          "docs/drivers/spacemouse.md), or pick another --driver")
     info = found[0]
     name = PRODUCTS[(info["vendor_id"], info["product_id"])]
     device = hid.device()
@@ -140,7 +140,7 @@ def open_first_spacemouse() -> tuple[HidDevice, str]:
         device.set_nonblocking(1)
     except OSError as exc:
         raise DriverError(f"found a {name} but could not open it ({exc}); on Linux add a udev rule giving your "
-                          "user access to the USB device (see the README), or stop programs holding it "
+                          "user access to the USB device (see docs/drivers/spacemouse.md), or stop programs holding it "
                           "(spacenavd, 3DxWare)") from exc
     return device, name
 

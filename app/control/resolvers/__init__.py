@@ -1,4 +1,4 @@
-"""Redundancy resolvers by ``--resolver`` name (see README "Resolvers").
+"""Redundancy resolvers by ``--resolver`` name (see docs/resolvers.md).
 
 ``seed*`` are the dissertation's lock-n-joints method with different selection criteria
 (app/control/resolvers/criteria.py); the rest are the field's baselines behind the same interface.

@@ -4,10 +4,10 @@ A criterion scores every well-conditioned candidate, shape (C, n) [rad/s], with 
 smallest cost wins. "After the step" means after applying the candidate for one control period
 ``dt_s``: ``q + qd dt_s``. Every candidate serves the same twist, so the one-step criteria ``limits`` and
 ``manipulability`` compare equal task progress; being myopic, they favour large joint motion (see the
-benchmark in README), which ``weighted`` tempers with the dissertation's ``max_abs``.
+benchmark in docs/benchmarks.md), which ``weighted`` tempers with the dissertation's ``max_abs``.
 
 Add one by subclassing :class:`SelectionCriterion` and registering it in :data:`CRITERIA`
-(see README "Resolvers").
+(see docs/resolvers.md).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 ``rig`` places the cameras (fixed head cameras, a tool camera, an altitude-azimuth tracking head),
 ``mirror`` copies the scene into a render-only client, ``render`` runs it in the loop or in a render
-process, ``hook`` schedules, records and delivers the frames. See README "Cameras".
+process, ``hook`` schedules, records and delivers the frames. See docs/operator-feedback.md.
 """
 
 from __future__ import annotations

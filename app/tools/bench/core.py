@@ -1,6 +1,6 @@
 """``python main.py bench core``: loop real-time factor and the seed resolver's solve time against pinv.
 
-1. The README demo (scripted operator, empty world, ideal actuators) headless with recording, repeated
+1. The empty-world scripted session (ideal actuators) headless with recording, repeated
    ``--repeats`` times: real-time factor (simulated / wall time) and per-section tick times.
 2. The seed resolver and numpy's pinv on the same ``--samples`` random Jacobians and twists of
    urdf/hmm_arm.urdf, interleaved in one run: median and p99 solve time [us] and their ratio.

@@ -87,7 +87,7 @@ def _suite(arm: str) -> list[Trajectory]:
 
 @dataclass
 class Tally:
-    """Accumulators of one resolver on one arm (see README "Resolver benchmark" for each metric)."""
+    """Accumulators of one resolver on one arm (see docs/benchmarks.md for each metric)."""
 
     pos_err_m: list[float] = field(default_factory=list)
     rot_err_rad: list[float] = field(default_factory=list)
