@@ -33,15 +33,41 @@ def orientation_from_matrix(r: np.ndarray) -> tuple[float, float, float]:
     return azimuth, pitch, roll
 
 
+def _rx(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def matrix_from_orientation(azimuth: float, pitch: float, roll: float) -> np.ndarray:
     """R (3, 3) = Rz(-azimuth) Rx(-pitch) Ry(roll) for angles [rad]."""
-    ca, sa = math.cos(-azimuth), math.sin(-azimuth)
-    cb, sb = math.cos(-pitch), math.sin(-pitch)
-    cc, sc = math.cos(roll), math.sin(roll)
-    rz = np.array([[ca, -sa, 0.0], [sa, ca, 0.0], [0.0, 0.0, 1.0]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cb, -sb], [0.0, sb, cb]])
-    ry = np.array([[cc, 0.0, sc], [0.0, 1.0, 0.0], [-sc, 0.0, cc]])
-    return rz @ rx @ ry
+    return _rz(-azimuth) @ _rx(-pitch) @ _ry(roll)
+
+
+def legacy_orientation_from_matrix(r: np.ndarray) -> tuple[float, float, float]:
+    """Android's legacy orientation sensor (``TYPE_ORIENTATION``; Sensorstream's 81) [rad] of R (3, 3).
+
+    AOSP ``OrientationSensor::process`` computes, from the same fused attitude as the rotation vector,
+    azimuth = atan2(-R10, R00) in [0, 2 pi), pitch = atan2(-R21, R22) and roll = asin(R20) in [-pi/2, pi/2]
+    (R as here: device -> world). It is not ``getOrientation``: roll has the opposite sign and the azimuth is
+    the heading of the device's x axis, which differs once the device is both tilted and rolled.
+    """
+    azimuth = math.atan2(-r[1, 0], r[0, 0]) % (2.0 * math.pi)
+    return azimuth, math.atan2(-r[2, 1], r[2, 2]), math.asin(max(-1.0, min(1.0, r[2, 0])))
+
+
+def matrix_from_legacy_orientation(azimuth: float, pitch: float, roll: float) -> np.ndarray:
+    """R (3, 3) = Rz(-azimuth) Ry(-roll) Rx(-pitch): the inverse of :func:`legacy_orientation_from_matrix`."""
+    return _rz(-azimuth) @ _ry(-roll) @ _rx(-pitch)
 
 
 def quaternion_from_matrix(r: np.ndarray) -> tuple[float, float, float, float]:

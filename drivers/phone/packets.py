@@ -28,6 +28,7 @@ VERSION = 1
 MAX_SEQ = 2**63 - 1
 GRAVITY_RANGE_MPS2 = (0.5 * STANDARD_GRAVITY, 1.5 * STANDARD_GRAVITY)  # accepted |gravity| [m/s^2]
 ANGLE_TOL_RAD = 1e-6
+ROTATION_TOL = 1e-3  # rotation vector |(x, y, z)| may exceed 1 by this (3-decimal rounding: up to 8.7e-4)
 TOP_KEYS = {"version", "seq", "timestamp_s", "gravity_mps2", "rotation_vector", "orientation_rad", "buttons"}
 
 
@@ -106,18 +107,29 @@ def checked_gravity(g: tuple[float, ...]) -> tuple[float, float, float]:
 
 
 def orientation_from_rotation_vector(v: tuple[float, ...]) -> tuple[float, float, float]:
-    """(azimuth, pitch, roll) [rad] from Android's rotation vector (x, y, z[, w])."""
-    xyz2 = v[0] ** 2 + v[1] ** 2 + v[2] ** 2
+    """(azimuth, pitch, roll) [rad] from Android's rotation vector (x, y, z[, w]).
+
+    Three components stand for the unit quaternion (x, y, z, sqrt(1 - |xyz|^2)), as SensorManager reads them;
+    apps that round them (Sensorstream: 3 decimals) may overshoot |xyz| = 1 by up to ``ROTATION_TOL``.
+    """
+    if any(abs(c) > 1.1 for c in v[:4]):  # a unit quaternion's components; also keeps the squares finite
+        raise PacketRejected("out_of_range", f"rotation vector component beyond +/-1: {_brief(v[:4])}")
+    xyz = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
     if len(v) == 3:
-        if xyz2 > 1.0 + 1e-3:
-            raise PacketRejected("out_of_range", f"rotation vector |xyz| = {math.sqrt(xyz2):.3g} > 1")
-        q = (v[0], v[1], v[2], math.sqrt(max(0.0, 1.0 - xyz2)))
+        if xyz > 1.0 + ROTATION_TOL:
+            raise PacketRejected("out_of_range", f"rotation vector |(x, y, z)| = {xyz:.4f} exceeds 1 (+{ROTATION_TOL} "
+                                 "for rounding): not a rotation")
+        q = (v[0], v[1], v[2], math.sqrt(max(0.0, 1.0 - xyz * xyz)))
     else:
-        norm = math.sqrt(xyz2 + v[3] ** 2)
-        if not 0.9 <= norm <= 1.1:
-            raise PacketRejected("out_of_range", f"rotation vector quaternion norm {norm:.3g} is not about 1")
-        q = tuple(c / norm for c in v[:4])
-    return orientation_from_matrix(matrix_from_quaternion(*q))
+        q = (v[0], v[1], v[2], v[3])
+    norm = math.sqrt(sum(c * c for c in q))
+    if not 0.9 <= norm <= 1.1:
+        raise PacketRejected("out_of_range", f"rotation vector quaternion |q| = {norm:.4f} is not about 1")
+    return orientation_from_matrix(matrix_from_quaternion(*(c / norm for c in q)))
+
+
+def _brief(values: tuple[float, ...]) -> str:
+    return "(" + ", ".join(f"{c:.4g}" for c in values) + ")"
 
 
 def checked_orientation(azimuth: float, pitch: float, roll: float) -> tuple[float, float, float]:
