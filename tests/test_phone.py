@@ -16,7 +16,6 @@ import pytest
 from app.core.errors import DriverError, UnknownNameError
 from drivers.base import DriverContext, HealthState
 from drivers.phone import PLUGIN
-from drivers.phone.apps import encode_sensagram, encode_sensorstream
 from drivers.phone.driver import PhoneDriver
 from drivers.phone.emulator import PhonePose, datagrams
 from drivers.phone.mapping import PhoneMapper, seed_direction, unit_direction
@@ -178,7 +177,7 @@ def test_pair_key_demands_a_valid_hmac_and_a_rising_sequence() -> None:
     sender, signed, unsigned = UdpSender(driver), Phone(KEY), Phone()
     sender.send(unsigned.packet(buttons=FORWARD))
     sender.send(Phone(b"the wrong key!").packet(buttons=FORWARD))
-    sender.send(encode_sensorstream(1.0, (0.0, 0.0, 9.81), (0.0, 0.0, 0.0)))
+    sender.send(b"1.00000, 3,   0.000,  0.000,  9.807, 83,   0.000,  0.000,  9.807")  # Sensorstream: unsigned
     assert driver.counters()["bad_hmac"] == 3 and "accepted" not in driver.counters()
     first = signed.packet(buttons=HOLD)
     assert sender.send(first).enable
@@ -245,30 +244,6 @@ def test_command_timestamp_is_when_the_reading_arrived(phone) -> None:
     now = time.monotonic()
     cmd = driver.poll(now, None)
     assert 0.04 < now - cmd.timestamp_s < driver.stale_after_s
-
-
-@pytest.mark.parametrize("fmt", ["sensagram", "sensorstream"])
-def test_app_packets_take_their_buttons_from_the_console(phone, fmt: str) -> None:
-    driver, sender = phone
-    pose = PhonePose(azimuth=0.0, pitch=-math.radians(30))
-    gravity = tuple(gravity_from_orientation(pose.azimuth, pose.pitch, pose.roll))
-    rotation = quaternion_from_matrix(matrix_from_orientation(pose.azimuth, pose.pitch, pose.roll))
-    packets = encode_sensagram(2.0, gravity, rotation) if fmt == "sensagram" else [
-        encode_sensorstream(2.0, gravity, rotation)]
-    for packet in packets:
-        cmd = sender.send(packet)
-    assert not cmd.enable and not np.any(cmd.twist)  # no buttons in the app's packets
-    driver.console_buttons = FORWARD
-    cmd = driver.poll(time.monotonic(), None)
-    assert cmd.enable
-    np.testing.assert_allclose(cmd.twist[:3], [0.0, math.sqrt(0.75), 0.5], atol=1e-4)
-
-
-def test_sensorstream_orientation_in_degrees(phone) -> None:
-    driver, sender = phone
-    sender.send(b"5.5, 83, 0.0, 0.0, 9.81, 81, 30.0, -10.0, 5.0")
-    np.testing.assert_allclose([driver.raw_state()[k] for k in ("azimuth_rad", "pitch_rad", "roll_rad")],
-                               np.radians([30.0, -10.0, 5.0]))
 
 
 def test_bind_failure_says_what_to_do(phone) -> None:

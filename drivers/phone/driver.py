@@ -1,14 +1,18 @@
 """The phone driver: a non-blocking UDP socket that trusts nothing it receives.
 
-Each poll drains up to ``max_datagrams_per_poll`` datagrams. A datagram from any address but the paired one
-(the first sender of a valid packet) is dropped; so is one that is oversized, not UTF-8, not signed with the
-pairing key, malformed, off-schema, non-finite, out of range, or (project format) not newer than the last
-accepted sequence number. Each drop increments a counter. Without a valid gravity and orientation reading
-for ``watchdog_s`` the command is no motion. Nothing in a datagram can raise out of :meth:`poll`.
+Each poll drains up to ``max_datagrams_per_poll`` datagrams. A datagram is dropped, and counted, when it
+comes from a sender other than the paired one (pairing and re-pairing: :mod:`drivers.phone.pairing`), is
+oversized, not UTF-8, not signed with the pairing key, malformed, off-schema, non-finite, out of range, or
+(project format) not newer than every accepted sequence number. Without a valid gravity and orientation
+reading for ``watchdog_s`` the command is no motion. Nothing in a datagram can raise out of :meth:`poll`.
+Buttons come in the project's packets; for the apps that send none, from the console keys
+(:mod:`drivers.phone.console`). After a watchdog trip or a re-pair the dead-man must be released and
+pressed again.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 import socket
 import time
@@ -18,48 +22,64 @@ from app.core.command import Frame, Gripper, OperatorCommand, stop_command
 from app.core.errors import DriverError
 from app.core.observation import Observation
 from drivers.base import Driver, Health, HealthState
-from drivers.phone.apps import decode_datagram
+from drivers.phone.apps import APP_FORMATS, decode_datagram
+from drivers.phone.console import CONSOLE_KEYS, HELP, ConsoleKeys, ConsoleStrip, DeadMan, held_text
 from drivers.phone.mapping import PhoneMapper
-from drivers.phone.packets import PacketRejected, PhoneButtons, PhoneSample
+from drivers.phone.packets import BUTTON_NAMES, PacketRejected, PhoneButtons, PhoneSample
+from drivers.phone.pairing import Pairing
+from drivers.phone.readings import Readings
+
+log = logging.getLogger(__name__)
+WILDCARDS = ("0.0.0.0", "::", "")
+NOT_DROPS = {"received", "accepted", "watchdog_trips", "re_paired", "operator_unpair"}
 
 
 class PhoneDriver(Driver):
-    """UDP phone interface (see the module docstring; packet formats in :mod:`drivers.phone.packets`).
+    """UDP phone interface (see the module docstring; packet formats in :mod:`drivers.phone.apps`).
 
     Args:
-        bind: local address to listen on ("0.0.0.0": every interface; "127.0.0.1": this machine only).
+        bind: local address to listen on ("127.0.0.1": this machine only; "0.0.0.0": every interface,
+            which a phone on the Wi-Fi needs; without ``pair_key`` anyone there can then pair).
         port: UDP port (0: any free port; see :attr:`address`).
         pair_key: HMAC-SHA256 key every datagram must be signed with (None: unsigned packets accepted).
         mapping: ``unit`` or ``seed`` (see :mod:`drivers.phone.mapping`); orientation_gain [1/rad].
-        watchdog_s: silence [s] after which the command is no motion.
+        watchdog_s: silence [s] after which the command is no motion (and another sender may pair).
         max_packet_bytes: larger datagrams are dropped; max_datagrams_per_poll bounds one poll's work.
     """
 
     name = "phone"
+    console_keys: tuple[str, ...] = CONSOLE_KEYS
 
-    def __init__(self, bind: str = "0.0.0.0", port: int = 5555, pair_key: bytes | None = None,
+    def __init__(self, bind: str = "127.0.0.1", port: int = 5555, pair_key: bytes | None = None,
                  mapping: str = "unit", orientation_gain: float = 2.0, watchdog_s: float = 0.25,
                  max_packet_bytes: int = 2048, max_datagrams_per_poll: int = 64) -> None:
         if not 0 <= port <= 65535:
             raise DriverError(f"phone: UDP port must be in 0..65535, got {port}")
-        if not watchdog_s > 0 or not max_packet_bytes > 0 or not max_datagrams_per_poll > 0:
-            raise DriverError("phone: watchdog_s [s], max_packet_bytes and max_datagrams_per_poll must be > 0")
+        if not 0 < watchdog_s < math.inf or not max_packet_bytes > 0 or not max_datagrams_per_poll > 0:
+            raise DriverError("phone: watchdog_s [s] must be finite and > 0, max_packet_bytes and "
+                              "max_datagrams_per_poll > 0")
         if pair_key is not None and len(pair_key) < 8:
             raise DriverError("phone: --pair-key must be at least 8 bytes; use a long random string")
         self.bind, self.port, self.pair_key = bind, port, pair_key
         self.mapper = PhoneMapper(mapping, orientation_gain)
         self.stale_after_s = watchdog_s
         self.max_packet_bytes, self.max_datagrams_per_poll = max_packet_bytes, max_datagrams_per_poll
-        self.console_buttons = PhoneButtons()  # buttons the operator console supplies (apps without buttons)
-        self.peer: tuple | None = None
+        self.pairing = Pairing(watchdog_s, keyed=pair_key is not None)
+        self.keys = ConsoleKeys()  # the console keys: the buttons of apps that send none
+        self._console_deadman = DeadMan(armed=False)  # a press must begin while the readings are fresh
+        self._packet_deadman = DeadMan(armed=True)  # the phone's own: disarmed by a watchdog trip or re-pair
+        self._strip: ConsoleStrip | None = None
         self._sock: socket.socket | None = None
         self._counts = Counter[str]()
-        self._last_seq: int | None = None
-        self._gravity: tuple[tuple[float, float, float], float] | None = None  # (value, monotonic time [s])
-        self._orientation: tuple[tuple[float, float, float], float] | None = None
-        self._buttons: tuple[PhoneButtons, float] | None = None
-        self._phone_time_s = math.nan
+        self._source: str | None = None  # format of the last accepted packet
+        self.readings = Readings()
         self._fresh = False
+        self._awaiting_release = False  # the dead-man is held but needs a fresh press
+
+    @property
+    def peer(self) -> tuple | None:
+        """The paired sender's address (None: not paired)."""
+        return self.pairing.peer
 
     @property
     def address(self) -> tuple:
@@ -68,17 +88,26 @@ class PhoneDriver(Driver):
             raise DriverError("phone driver is not connected")
         return self._sock.getsockname()
 
+    @property
+    def open_to_network(self) -> bool:
+        """Listening on every interface without a pairing key: anyone on the network can pair."""
+        return self.bind in WILDCARDS and self.pair_key is None
+
     def connect(self) -> None:
         family = socket.AF_INET6 if ":" in self.bind else socket.AF_INET
         sock = socket.socket(family, socket.SOCK_DGRAM)
         try:
             sock.bind((self.bind, self.port))
-        except OSError as exc:
+        except (OSError, OverflowError) as exc:
             sock.close()
             raise DriverError(f"cannot listen for the phone on UDP {self.bind}:{self.port}: {exc}. Choose another "
                               "--udp-port, free this one, or check --udp-bind is an address of this machine") from exc
         sock.setblocking(False)
         self._sock = sock
+        if self.open_to_network:
+            log.warning("phone: listening on every interface (--udp-bind %s) without --pair-key: the first sender "
+                        "on the network pairs, and anyone may take over after %g s of silence. Use --pair-key, or "
+                        "--udp-bind 127.0.0.1 for this machine only", self.bind or "''", self.stale_after_s)
 
     def disconnect(self) -> None:
         if self._sock is not None:
@@ -96,7 +125,7 @@ class PhoneDriver(Driver):
                 self._counts[f"socket_error_{type(exc).__name__}"] += 1
                 return
             self._counts["received"] += 1
-            if self.peer is not None and addr != self.peer:
+            if not self.pairing.admits(addr, t):
                 self._counts["foreign_sender"] += 1
                 continue
             if len(data) > self.max_packet_bytes:
@@ -107,53 +136,100 @@ class PhoneDriver(Driver):
             except PacketRejected as exc:
                 self._counts[exc.counter] += 1
                 continue
-            if not self._in_sequence(sample):
+            if not self.pairing.in_sequence(sample.seq):
                 self._counts["replayed"] += 1
                 continue
-            self.peer = self.peer or addr
-            self._counts["accepted"] += 1
-            self._store(sample, t)
+            self._accept(addr, sample, t)
 
-    def _in_sequence(self, sample: PhoneSample) -> bool:
-        """Project packets must be newer than the last accepted one (unsigned: unless the link went stale)."""
-        if sample.seq is None:
-            return True
-        if self._last_seq is not None and sample.seq <= self._last_seq and (self.pair_key or self._fresh):
-            return False
-        self._last_seq = sample.seq
-        return True
+    def _accept(self, addr: tuple, sample: PhoneSample, t: float) -> None:
+        first = self.pairing.peer is None
+        message = self.pairing.accept(addr, sample.seq, t)
+        if message is not None:
+            log.log(logging.INFO if first else logging.WARNING, message)
+            if not first:
+                self._counts["re_paired"] += 1
+                self._disarm()
+        self._counts["accepted"] += 1
+        self._source = sample.source
+        self.readings.store(sample, t)
 
-    def _store(self, sample: PhoneSample, t: float) -> None:
-        if sample.gravity_mps2 is not None:
-            self._gravity = (sample.gravity_mps2, t)
-        if sample.orientation_rad is not None:
-            self._orientation = (sample.orientation_rad, t)
-        if sample.buttons is not None:
-            self._buttons = (sample.buttons, t)
-        if sample.phone_time_s is not None:
-            self._phone_time_s = sample.phone_time_s
+    def _disarm(self) -> None:
+        self._packet_deadman.armed = self._console_deadman.armed = False
+        self.mapper.forget_press()
+
+    @property
+    def console_buttons(self) -> PhoneButtons:
+        """The phone buttons the console keys last reported stand for."""
+        return self.keys.buttons
+
+    def on_console_keys(self, pressed: frozenset[str]) -> None:
+        """The console keys held now (called every console frame; see :mod:`drivers.phone.console`)."""
+        t = time.monotonic()
+        if self.keys.update(pressed, t):
+            self.repair()
+        if not self.keys.buttons.actuate and self.readings.fresh(t, self.stale_after_s):
+            self._console_deadman.armed = True  # a release seen while the readings are fresh
+        if self._strip is not None:
+            self._strip.show(self.console_lines())
+
+    def repair(self) -> None:
+        """The operator's re-pair: forget the paired sender; no motion until a new one pairs (and re-press)."""
+        message = self.pairing.forget()
+        if message is None:
+            return
+        log.warning(message)
+        self._counts["operator_unpair"] += 1
+        self._disarm()
+        self.readings.clear()
+        self._fresh = False
+
+    def attach_surface(self, surface: object) -> None:
+        """Show the key help and the buttons in ``surface`` (the console's driver strip)."""
+        self._strip = ConsoleStrip(surface)
+        self._strip.show(self.console_lines())
+
+    def console_lines(self) -> tuple[str, ...]:
+        """What the console strip shows: the key help, the buttons in use and the health message."""
+        if self._source in APP_FORMATS:
+            keys = f"{self._source} sends no buttons; console keys held: {held_text(self.console_buttons)}"
+        elif self._source is not None:
+            keys = f"{self._source} packets carry the buttons; P re-pairs"
+        else:
+            keys = "not paired yet"
+        return HELP, keys, self.health.message
+
+    def _buttons_now(self, t: float) -> tuple[PhoneButtons, bool]:
+        """The buttons acted on and whether the dead-man enables motion (readings are fresh)."""
+        if self._source in APP_FORMATS:
+            if not self.keys.fresh(t, self.stale_after_s):  # stale keys: released, and a fresh press is due
+                self._console_deadman.armed = False
+                return PhoneButtons(), False
+            return self.keys.buttons, self._console_deadman.enables(self.keys.buttons.actuate)
+        buttons = self.readings.packet_buttons(t, self.stale_after_s)
+        return buttons, self._packet_deadman.enables(buttons.actuate)
 
     def poll(self, now_s: float, obs: Observation | None) -> OperatorCommand | None:
         if self._sock is None:
             return None
         self._receive(time.monotonic())
         t = time.monotonic()
-        limit = self.stale_after_s
-        fresh = (self._gravity is not None and self._orientation is not None
-                 and t - self._gravity[1] <= limit and t - self._orientation[1] <= limit)
+        readings = self.readings
+        fresh = readings.fresh(t, self.stale_after_s)
         if self._fresh and not fresh:
             self._counts["watchdog_trips"] += 1
+            self._packet_deadman.armed = False
         self._fresh = fresh
-        if self._gravity is None or self._orientation is None:
-            return None
+        if not fresh:
+            self._console_deadman.armed = self._awaiting_release = False
+        if not readings.complete:
+            return stop_command(now_s) if self._counts["accepted"] else None
         if not fresh:
             return stop_command(now_s)
-        newest = max(self._gravity[1], self._orientation[1])
-        buttons = self.console_buttons
-        if self._buttons is not None and t - self._buttons[1] <= limit:
-            buttons = buttons | self._buttons[0]
-        twist = self.mapper.twist(self._gravity[0], self._orientation[0], buttons)
-        enable = buttons.actuate
+        assert readings.gravity is not None and readings.orientation is not None
+        newest = max(readings.gravity[1], readings.orientation[1])
+        buttons, enable = self._buttons_now(t)
+        self._awaiting_release = buttons.actuate and not enable
+        twist = self.mapper.twist(readings.gravity[0], readings.orientation[0], buttons)
         gripper = (Gripper.OPEN if buttons.tool else Gripper.CLOSE) if enable else Gripper.HOLD
         return OperatorCommand(timestamp_s=now_s - (t - newest), enable=enable, twist=tuple(twist),
                                frame=Frame.BASE, gripper=gripper, source=self.name)
@@ -163,26 +239,34 @@ class PhoneDriver(Driver):
         if self._sock is None:
             return Health(HealthState.DISCONNECTED, "phone: not listening")
         host, port = self.address[:2]
-        if self.peer is None:
-            return Health(HealthState.DISCONNECTED, f"phone: waiting for packets on UDP {host}:{port}")
+        peer = self.pairing.peer
+        if peer is None:
+            drops = {k: v for k, v in self._counts.items() if k not in NOT_DROPS}
+            hint = f"; dropped {sum(drops.values())}, most {max(drops, key=drops.get)}" if drops else ""
+            lan = " (open to the network: no --pair-key)" if self.open_to_network else ""
+            return Health(HealthState.DISCONNECTED, f"phone: waiting for packets on UDP {host}:{port}{lan}{hint}")
         if not self._fresh:
-            return Health(HealthState.STALE, f"phone {self.peer[0]}: no valid reading for > {self.stale_after_s:g} s")
-        return Health(HealthState.OK, f"phone {self.peer[0]}:{self.peer[1]} paired")
+            missing = self.readings.missing()
+            lack = f" (never sent {' or '.join(missing)})" if missing else ""
+            return Health(HealthState.STALE, f"phone {peer[0]}: no valid reading for > {self.stale_after_s:g} s{lack}")
+        message = f"phone {peer[0]}:{peer[1]} paired ({self._source})"
+        if self._awaiting_release:
+            message += ": release the dead-man and press it again"
+        return Health(HealthState.OK, message)
 
     def counters(self) -> dict[str, int]:
         """Datagram counters: received, accepted, foreign_sender, oversize, not_utf8, bad_hmac, malformed,
-        schema, non_finite, out_of_range, ignored_sensor, replayed, watchdog_trips."""
+        schema, non_finite, out_of_range, ignored_sensor, replayed, watchdog_trips, re_paired, operator_unpair."""
         return dict(self._counts)
 
     def raw_state(self) -> dict[str, float]:
-        """Latest readings: gravity [m/s^2], azimuth/pitch/roll [rad], phone time [s], buttons (0/1)."""
-        state: dict[str, float] = {"phone_time_s": self._phone_time_s}
-        if self._gravity is not None:
-            state.update(zip(("gravity_x_mps2", "gravity_y_mps2", "gravity_z_mps2"), self._gravity[0], strict=True))
-        if self._orientation is not None:
-            state.update(zip(("azimuth_rad", "pitch_rad", "roll_rad"), self._orientation[0], strict=True))
-        if self._buttons is not None:
-            state.update({f"button_{k}": float(v) for k, v in vars(self._buttons[0]).items()})
+        """Latest readings: gravity [m/s^2], azimuth/pitch/roll [rad], phone time [s], packet buttons and
+        console-key buttons (0/1; keys older than the watchdog read 0), whether the dead-man is armed (0/1)."""
+        state = self.readings.raw_state()
+        keys_fresh = self.keys.fresh(time.monotonic(), self.stale_after_s)
+        state.update({f"console_{k}": float(keys_fresh and getattr(self.keys.buttons, k)) for k in BUTTON_NAMES})
+        deadman = self._console_deadman if self._source in APP_FORMATS else self._packet_deadman
+        state["deadman_armed"] = float(deadman.armed)
         if self.mapper.azimuth0 is not None:
             state["azimuth0_rad"] = self.mapper.azimuth0
         return state

@@ -63,6 +63,10 @@ class PhoneMapper:
         self.azimuth0: float | None = None
         self._pressed_at: tuple[float, float, float] | None = None
 
+    def forget_press(self) -> None:
+        """Drop the Orientation button's reference (a new phone's angles must not be compared with it)."""
+        self._pressed_at = None
+
     def twist(self, gravity_mps2: tuple[float, float, float], orientation_rad: tuple[float, float, float],
               buttons: PhoneButtons) -> np.ndarray:
         """The normalised twist (6,) [linear x, y, z; angular x, y, z] in the base frame."""
