@@ -3,7 +3,7 @@
 What the app sends (``SensorStreamer.onSensorChanged``): a map built in the order ``timestamp`` (the event's
 ``Long`` nanoseconds since boot), ``values`` (its ``float[]``), ``type`` (the sensor's string type), written
 by Jackson 2.10 (no spaces; floats as ``Float.toString``), e.g.
-``{"timestamp":3925657519043709,"values":[0.0,6.9345274,6.9345274],"type":"android.sensor.gravity"}``.
+``{"timestamp":3600500000000,"values":[0.0,6.9343486,6.9343486],"type":"android.sensor.gravity"}``.
 ``android.sensor.rotation_vector`` carries x, y, z, w and the heading accuracy [rad] on Android 4.3 and
 later (x, y, z[, w] before). With GPS streaming on, location fixes come as separate datagrams whose
 ``type`` is ``android.gps`` (counted as ``ignored_sensor``). Every sensor uses one socket, so one source
