@@ -14,7 +14,7 @@ from tests.conftest import ROOT
 README = ROOT / "README.md"
 PAGES = [README, *sorted((ROOT / "docs").rglob("*.md"))]
 # Pages another branch writes; links to them may dangle until it is merged (then delete the entry).
-PENDING = {"docs/drivers/phone.md"}
+PENDING: set[str] = set()
 MAX_README_LINES = 150
 
 FENCE = re.compile(r"^```.*?^```", re.S | re.M)
