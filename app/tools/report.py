@@ -18,13 +18,13 @@ from __future__ import annotations
 import argparse
 import html
 import json
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from app.core.errors import ConfigError
+from app.tools.session_row import SessionRow
 
 COLUMNS: tuple[tuple[str, str], ...] = (  # (key, header)
     ("session", "session"), ("driver", "driver"), ("world", "world"), ("resolver", "resolver"),
@@ -35,15 +35,6 @@ COLUMNS: tuple[tuple[str, str], ...] = (  # (key, header)
 )
 SERIES = ("/telemetry/command/twist", "/telemetry/tool/twist", "/telemetry/tool/pose",
           "/telemetry/resolver/limiter", "/telemetry/latency/input_to_valve_s", "/telemetry/command/enable")
-
-
-@dataclass
-class Session:
-    """One compared session: its table row and, from a recording, its time series (T rows each)."""
-
-    name: str
-    row: dict[str, Any] = field(default_factory=dict)
-    series: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # path -> (times [s], values)
 
 
 def read_series(rrd: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -130,23 +121,23 @@ def _row_from_command_log(rrd: Path) -> dict[str, Any]:
     return row
 
 
-def load_sessions(files: list[Path]) -> list[Session]:
+def load_sessions(files: list[Path]) -> list[SessionRow]:
     """Group FILES into sessions (see module docstring), in the order given."""
-    sessions: dict[Path, Session] = {}
+    sessions: dict[Path, SessionRow] = {}
     for path in files:
         if not path.is_file():
             raise ConfigError(f"{path} does not exist; pass metrics files (--metrics-out) and/or .rrd recordings")
         if path.suffix == ".rrd":
             metrics = _metrics_file(path)
             key = metrics or path
-            s = sessions.setdefault(key, Session(path.stem))
+            s = sessions.setdefault(key, SessionRow(path.stem))
             s.series = read_series(path)
             if metrics is not None and not s.row:
                 s.row = _row_from_metrics(json.loads(metrics.read_text()))
             elif not s.row:
                 s.row = _row_from_command_log(path)
         elif path.suffix == ".json":
-            s = sessions.setdefault(path, Session(path.stem.removesuffix("_metrics").removesuffix(".metrics")))
+            s = sessions.setdefault(path, SessionRow(path.stem.removesuffix("_metrics").removesuffix(".metrics")))
             data = json.loads(path.read_text())
             if "driver" not in data or "sim_time_s" not in data:
                 raise ConfigError(f"{path} is not a session metrics file (no driver / sim_time_s)")
@@ -172,14 +163,14 @@ def _cell(value: Any) -> str:
     return str(value)
 
 
-def markdown_table(sessions: list[Session]) -> str:
+def markdown_table(sessions: list[SessionRow]) -> str:
     """The comparison table as GitHub Markdown."""
     lines = ["| " + " | ".join(h for _, h in COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines += ["| " + " | ".join(_cell(s.row.get(k)) for k, _ in COLUMNS) + " |" for s in sessions]
     return "\n".join(lines)
 
 
-def html_page(sessions: list[Session], images: list[str]) -> str:
+def html_page(sessions: list[SessionRow], images: list[str]) -> str:
     """A standalone HTML page: the table and the plots."""
     head = "".join(f"<th>{html.escape(h)}</th>" for _, h in COLUMNS)
     rows = "".join("<tr>" + "".join(f"<td>{html.escape(_cell(s.row.get(k)))}</td>" for k, _ in COLUMNS) + "</tr>"

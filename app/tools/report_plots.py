@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -11,13 +10,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # the Agg backend is chosen above, before pyplot loads
 import numpy as np
 
-if TYPE_CHECKING:
-    from app.tools.report import Session
+from app.tools.session_row import SessionRow
 
 AXES = ("x (roll)", "y (pitch)", "z (yaw)")
 
 
-def _by_driver(sessions: list[Session], key: str) -> dict[str, list[tuple[str, float]]]:
+def _by_driver(sessions: list[SessionRow], key: str) -> dict[str, list[tuple[str, float]]]:
     groups: dict[str, list[tuple[str, float]]] = {}
     for s in sessions:
         value = s.row.get(key)
@@ -42,7 +40,7 @@ def _bars(ax: plt.Axes, groups: dict[str, list[tuple[str, float]]], ylabel: str)
     ax.set_xlabel("interface (driver)")
 
 
-def plot_by_interface(sessions: list[Session], out: Path) -> list[str]:
+def plot_by_interface(sessions: list[SessionRow], out: Path) -> list[str]:
     """Completion time and twist tracking per driver (mean bar, one dot per session); returns the file names."""
     names = []
     for key, ylabel, title, file in (
@@ -80,7 +78,7 @@ def _pose_rotation(quats: np.ndarray) -> np.ndarray:
     return np.vstack([np.zeros((1, 3)), np.cumsum(rel[:, :3] * scale[:, None], axis=0)])
 
 
-def plot_orientation(session: Session, out: Path) -> str:
+def plot_orientation(session: SessionRow, out: Path) -> str:
     """Commanded vs achieved angular velocity (top) and orientation (bottom) per axis; returns the file name."""
     tc, cmd = session.series["/telemetry/command/twist"]
     ta, ach = session.series["/telemetry/tool/twist"]

@@ -7,7 +7,7 @@ tick, so ``rotation_deg`` counts whole turns (a link turned 180 degrees looks li
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import pybullet
@@ -16,8 +16,15 @@ from worlds.base import TaskStatus
 from worlds.hoist_chain.chain import ChainModel
 from worlds.primitives import quat_matrices
 
-if TYPE_CHECKING:
-    from worlds.hoist_chain import ChainConfig
+
+class Tolerances(Protocol):
+    """The success tolerances the task reads (``worlds.hoist_chain.ChainConfig`` has them): seat depth [m],
+    slot clearance [m], rotation tolerance [deg] and settling time [s]."""
+
+    min_depth_m: float
+    slot_clearance_m: float
+    rotation_tol_deg: float
+    settle_s: float
 
 
 TOUCH_M = 0.001  # [m] contact points at most this far apart count as touching
@@ -40,11 +47,11 @@ class ChainTask:
         plate_top_z: height of the clevis plates' top [m].
         axis_xy: the slot's centre line (x, y) [m]; the slot runs along world y.
         slot_m: slot width [m].
-        config: tolerances (ChainConfig).
+        config: tolerances (a ``ChainConfig``).
     """
 
     def __init__(self, chain: ChainModel, arm_id: int, plate_top_z: float, axis_xy: tuple[float, float],
-                 slot_m: float, config: ChainConfig) -> None:
+                 slot_m: float, config: Tolerances) -> None:
         self.chain, self.arm_id, self.plate_top_z = chain, arm_id, plate_top_z
         self.axis_xy = np.asarray(axis_xy)
         self.slot_m = slot_m
