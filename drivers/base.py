@@ -1,7 +1,8 @@
 """The Driver contract: how an operator interface plugs into the loop.
 
 A driver turns one input device (or a script) into :class:`~app.core.command.OperatorCommand` values.
-Contract, checked for every registered driver by ``tests/test_driver_conformance.py``:
+Contract, checked by :func:`drivers.conformance.check_driver` (run over every registered driver by
+``tests/test_driver_conformance.py``; run it on your own driver too):
 
 1. ``connect()`` opens the device and raises :class:`~app.core.errors.DriverError` with a clear message if it
    cannot; ``disconnect()`` releases it and may be called twice. Nothing is opened in ``__init__``.
@@ -11,8 +12,19 @@ Contract, checked for every registered driver by ``tests/test_driver_conformance
 3. ``health`` reports :class:`Health` (state and a message) for the status lights.
 4. A driver module never imports pybullet and never touches the simulator: it sees only the
    :class:`~app.core.observation.Observation` it is handed (what an operator would see).
-5. Optional: ``raw_state() -> dict[str, float]``, the device inputs as read, recorded under
-   ``/input/<driver>/<name>``; ``counters() -> dict[str, int]``, validation counters merged into the metrics.
+5. Optional abilities have defaults here; override what the device has:
+
+   - ``finished`` (False): a scripted or replayed operator is done, and the session ends;
+   - ``estopped`` (False): the device's e-stop is latched (the status lights show it);
+   - ``raw_state() -> dict[str, float]`` ({}): the device inputs as read, recorded under ``/input/<driver>/<name>``;
+   - ``counters() -> dict[str, int]`` ({}): validation counters, merged into the metrics;
+   - ``send_feedback(feedback)`` (nothing): the loop's :class:`~app.core.feedback.Feedback` after every tick
+     (lights, limiter severity, contact, ...) for the device to show (rumble, LEDs); never blocks;
+   - ``console_keys`` (()) and ``on_console_keys(pressed)`` (nothing): pygame key names the driver wants from
+     the operator console, and the callback the console calls every tick with the subset held now (for
+     interfaces that send no buttons of their own);
+   - :class:`ConsoleAttachable`: a driver that draws its own help or status implements
+     ``attach_surface(surface)`` and draws into the console's strip instead of a window of its own.
 
 Plugins register a :class:`DriverPlugin` in ``drivers/__init__.py``'s ``DRIVER_MODULES`` by name.
 """
@@ -24,10 +36,12 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from app.core.command import OperatorCommand
+from app.core.feedback import Feedback
 from app.core.observation import Observation, Waypoint
 
 
@@ -69,10 +83,19 @@ class DriverContext:
 
 
 class Driver(ABC):
-    """Base class of every operator-interface driver (see the module docstring for the contract)."""
+    """Base class of every operator-interface driver (see the module docstring for the contract).
+
+    Attributes:
+        name: the registered name; stale_after_s: age [s] after which its input must yield no motion.
+        finished: the driver has nothing more to send (the session ends); estopped: its e-stop is latched.
+        console_keys: pygame key names the driver wants from the operator console (see ``on_console_keys``).
+    """
 
     name: str = ""
     stale_after_s: float = 0.25
+    finished: bool = False
+    estopped: bool = False
+    console_keys: tuple[str, ...] = ()
 
     @abstractmethod
     def connect(self) -> None:
@@ -91,12 +114,34 @@ class Driver(ABC):
     def health(self) -> Health:
         """Current health for the status lights."""
 
+    def raw_state(self) -> dict[str, float]:
+        """The device's inputs as last read (name -> value), recorded under ``/input/<driver>/<name>``."""
+        return {}
+
+    def counters(self) -> dict[str, int]:
+        """Validation counters (name -> count), merged into the metrics as ``driver_counters``."""
+        return {}
+
+    def send_feedback(self, feedback: Feedback) -> None:  # noqa: B027 - optional ability, nothing by default
+        """Show the loop's per-tick feedback on the device (rumble, LEDs, force); must not block."""
+
+    def on_console_keys(self, pressed: frozenset[str]) -> None:  # noqa: B027 - optional ability
+        """The operator console's keys of ``console_keys`` held now (called every tick while a console runs)."""
+
     def __enter__(self) -> Driver:
         self.connect()
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.disconnect()
+
+
+@runtime_checkable
+class ConsoleAttachable(Protocol):
+    """A driver that draws its help or status into a strip of the operator console instead of its own window."""
+
+    def attach_surface(self, surface: object) -> None:
+        """Draw into ``surface`` (a pygame Surface) from now on."""
 
 
 @dataclass(frozen=True)

@@ -10,6 +10,7 @@ import pytest
 
 from app.core.command import Frame, Gripper, Mode, OperatorCommand
 from app.core.errors import ConfigError, UnknownNameError
+from app.core.feedback import Feedback
 from app.core.observation import Observation
 from drivers.base import DriverContext, HealthState
 from drivers.gamepad import PLUGIN, GamepadDriver, load_mapping
@@ -310,10 +311,12 @@ def test_gripper_toggles_close_open(pad, make_rig) -> None:
 def test_rumble_follows_limiter_severity_and_contact(pad, make_rig) -> None:
     rig = make_rig(pad)
     rig.poll(obs(limiter="position", severity=0.4))
+    assert pad.rumble_log == []  # polling never rumbles: the loop's feedback does
+    rig.driver.send_feedback(Feedback(0.01, limiter="position", severity=0.4))
     assert pad.rumble_log[-1] == pytest.approx((0.0, 0.4), abs=1e-3)
-    rig.poll(obs(limiter="singularity", severity=1.0, in_contact=True))
+    rig.driver.send_feedback(Feedback(0.02, limiter="singularity", severity=1.0, in_contact=True))
     assert pad.rumble_log[-1] == pytest.approx((0.5, 1.0), abs=1e-3)
-    rig.poll(obs())
+    rig.driver.send_feedback(Feedback(0.2))
     assert pad.rumble_log[-1] == (0.0, 0.0)
 
 
@@ -323,6 +326,7 @@ def test_a_pad_without_rumble_is_not_an_error(make_rig) -> None:
         rig.arm()
         pad.set_axis("rightx", 1.0)
         cmd = rig.poll(obs(limiter="position", severity=0.8))
+        rig.driver.send_feedback(Feedback(0.01, limiter="position", severity=0.8))
         assert cmd.enable and rig.driver.health.state is HealthState.OK and not rig.driver.device.rumble_supported
         rig.driver.disconnect()
 

@@ -121,7 +121,7 @@ def test_gripper_valve_drives_both_fingers_and_grips_at_supply_pressure(sim: Sim
     run(sim, act, 400)
     opened = [s[0] for s in sim.client.getJointStates(sim.arm_id, sim.finger_ids)]
     assert opened[0] == pytest.approx(0.04, abs=0.01) and opened[1] == pytest.approx(opened[0], abs=1e-3)
-    assert act.valves[7] > 0.5
+    assert act.valves()[7] > 0.5
     act.command(JointCommand(qd=np.zeros(robot.n), gripper=-1.0))
     run(sim, act, 1500)
     assert sim.joint_state().finger_travel_m < 0.005  # closed on its stop ...

@@ -1,6 +1,7 @@
 """The World contract: what a task world builds, resets, scores and plans. Worlds never read input.
 
-Contract, checked for every registered world by ``tests/test_world_conformance.py``:
+Contract, checked by :func:`worlds.conformance.check_world` (run over every registered world by
+``tests/test_world_conformance.py``; run it on your own world too):
 
 1. ``build(sim)`` creates the world's bodies in ``sim.client`` (the arm and floor already exist).
 2. ``reset(seed)`` puts every body in its start state; the same seed gives the same state.
@@ -11,6 +12,8 @@ Contract, checked for every registered world by ``tests/test_world_conformance.p
    the simulator, never the operator's command.
 6. ``bodies()`` (optional) lists the world's bodies for recording, grasping and contact metrics
    (:class:`WorldBody`: name, PyBullet body and link, primitive shapes, graspable or not).
+7. ``camera_target()`` (optional) is the point [m] the operator's cameras look at (None: below and ahead of
+   the tool's home position).
 
 A world that needs other Bullet settings (sub-steps for stiff contact stacks, solver iterations) sets them in
 ``build`` with ``sim.client.setPhysicsEngineParameter(numSubSteps=..., numSolverIterations=...)``.
@@ -22,6 +25,8 @@ import argparse
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from app.core.observation import Waypoint
 from app.robot.physics import Sim
@@ -90,6 +95,10 @@ class World(ABC):
     def bodies(self) -> list[WorldBody]:
         """The world's bodies (after ``build``) for recording, grasping and contact metrics; none by default."""
         return []
+
+    def camera_target(self) -> np.ndarray | None:
+        """The world point [m] (3,) the cameras should look at; None (the default): the rig's own choice."""
+        return None
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from app.core.command import Frame, Gripper, Mode, OperatorCommand
 from app.core.errors import ConfigError
+from app.core.feedback import Feedback
 from app.core.observation import Observation
 from drivers.base import Driver, Health, HealthState
 from drivers.gamepad.device import PadDevice, PadEvent
@@ -103,7 +104,6 @@ class GamepadDriver(Driver):
         pressed = {n for n, down in held.items() if down and not self._prev[n]} if self._prev else set()
         self._prev = held
         self._actions(pressed, held, raw)
-        self._feedback(now_s, obs)
         enable = self.armed and held[self.mapping.buttons["deadman"]]
         return self._command(now_s, enable, raw if enable else None)
 
@@ -174,15 +174,16 @@ class GamepadDriver(Driver):
                                frame=self.frame, jog=None if jog is None else tuple(jog), gripper=self.gripper,
                                speed_scale=self.speed_scale, source=self.name)
 
-    def _feedback(self, now_s: float, obs: Observation | None) -> None:
-        """Rumble: high-frequency motor with the safety limiter's severity, low-frequency on contact."""
-        if obs is None:
+    def send_feedback(self, feedback: Feedback) -> None:
+        """Rumble: high-frequency motor with the safety limiter's severity, low-frequency on contact. A request
+        lasts ``RUMBLE_MS`` and is renewed every ``RUMBLE_RENEW_S`` of loop time while its cause lasts."""
+        if not self._connected:
             return
-        high = self.mapping.limit_rumble_gain * obs.severity if obs.limiter else 0.0
-        low = self.mapping.contact_rumble if obs.in_contact else 0.0
+        high = self.mapping.limit_rumble_gain * feedback.severity if feedback.limiter else 0.0
+        low = self.mapping.contact_rumble if feedback.in_contact else 0.0
         last_low, last_high, last_t = self._rumble
         changed = abs(low - last_low) > 1e-3 or abs(high - last_high) > 1e-3
-        renew = (low > 0 or high > 0) and now_s - last_t >= RUMBLE_RENEW_S
+        renew = (low > 0 or high > 0) and feedback.time_s - last_t >= RUMBLE_RENEW_S
         if changed or renew:
             self.device.rumble(low, high, RUMBLE_MS)
-            self._rumble = (low, high, now_s)
+            self._rumble = (low, high, feedback.time_s)

@@ -55,6 +55,16 @@ class Actuator(ABC):
         """Events since the last call as (kind, message), e.g. ("overload", "..."); empty by default."""
         return []
 
+    def measured_q(self) -> np.ndarray | None:
+        """Chain joint angles [rad] (n,) as the backend's sensors report them (encoders), which the resolver
+        sees; None (the default): the backend has no sensors of its own and the resolver sees the simulator's."""
+        return None
+
+    def valves(self) -> np.ndarray | None:
+        """Valve signals (k,) in [0, 1], 0.5 closed (the seed's convention), for the manipulator light; None
+        (the default): the backend has no valves and a joint drive counts as open while it moves."""
+        return None
+
 
 @dataclass
 class GripperDrive:

@@ -212,7 +212,6 @@ class HydraulicActuators(Actuator):
         self._over_latched = (self._over_latched | fire) & (level > 0.9)
 
     # -- outputs ------------------------------------------------------------------------------------------------
-    @property
     def valves(self) -> np.ndarray:
         """Valve signals (k,) in [0, 1], 0.5 closed (the seed's convention)."""
         return 0.5 + 0.5 * self.command_spool
@@ -225,7 +224,7 @@ class HydraulicActuators(Actuator):
         """valves (k,) [-]; hydraulics/pressure P_L (k,) [Pa]; hydraulics/flow Q_L (k,) [m^3/s]; joints/torque
         (n,) [N m]; hydraulics/gripper_force (1,) [N] (with fingers); joints/load_rnea (n,) [N m]; encoders (n,)."""
         model, n = self.drives.model, self.n
-        out = {"valves": self.valves, "hydraulics/pressure": model.pressure.copy(),
+        out = {"valves": self.valves(), "hydraulics/pressure": model.pressure.copy(),
                "hydraulics/flow": model.flow.copy(), "joints/torque": self.torque[:n].copy(),
                "joints/load_rnea": np.asarray(self.load, dtype=float).copy(),
                "encoders": self.reader.ticks.astype(float)}
