@@ -80,11 +80,11 @@ def test_tracking_camera_keeps_the_tool_in_the_central_half() -> None:
         worst = 0.0  # largest tool offset from the image centre, 1.0 = the edge of the central half
         pointing: ClassVar[list[tuple[float, float]]] = []
 
-        def after_tick(self, session, tick) -> None:
-            super().after_tick(session, tick)
-            self._move(tick.observation, 0.0)  # where the head points now
+        def after_tick(self, ctx) -> None:
+            super().after_tick(ctx)
+            self._move(ctx.observation, 0.0)  # where the head points now
             view: CameraView = self.views["track"]
-            u, v = view.project(tick.observation.tool_position)
+            u, v = view.project(ctx.observation.tool_position)
             off = max(abs(u - view.width / 2) / (view.width / 4), abs(v - view.height / 2) / (view.height / 4))
             Check.worst = max(Check.worst, off)
             Check.pointing.append((self.mounts["track"].azimuth, self.mounts["track"].altitude))
@@ -170,7 +170,7 @@ def test_analytic_floor_matches_tinyrenderers_own_floor() -> None:
         scene = describe(c, session.sim.floor_id)
         mirror.build(scene)
         mirror.place(snapshot(c, scene))
-        geometry = rig_geometry(session)
+        geometry = rig_geometry(session.sim, session.home_pose, session.world.camera_target())
         obs = session.observation
         for name in ("head", "tool", "left"):
             eye, rot = CAMERAS[name].mount(geometry).update(obs.tool_position, obs.tool_rotation, 0.0)

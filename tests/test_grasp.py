@@ -12,8 +12,9 @@ from app.core.config import SessionConfig
 from app.core.observation import Waypoint
 from app.robot.physics import Sim
 from app.robot.robot_model import RobotModel
+from app.session.context import SessionInfo, TickContext
 from app.session.grasp import GraspConfig, GraspManager
-from app.session.hooks import SessionHook, TickRecord
+from app.session.hooks import SessionHook
 from app.session.loop import Session
 from drivers.scripted import ScriptedDriver
 from tests.conftest import HMM_URDF
@@ -76,23 +77,29 @@ def test_friction_grasp_adds_nothing_and_drops_a_slipping_object(scene: tuple[Si
 
 
 class PalmWatch(SessionHook):
-    """While the pin is held: its largest departure [m] from its grasp pose in the palm, and the tool speed."""
+    """While the pin is held: its largest departure [m] from its grasp pose in the palm (read from ``grasp``, the
+    session's grasp manager, which the test hands it), and the tool speed."""
 
     def __init__(self) -> None:
         self.slip_m, self.speed_mps, self._last = 0.0, 0.0, None
         self.pin_z: list[tuple[float, float]] = []
+        self.grasp: GraspManager | None = None
 
-    def after_tick(self, session: Session, tick: TickRecord) -> None:
-        grasp = session.task.grasp
+    def on_start(self, info: SessionInfo) -> None:
+        self.sim = info.sim
+
+    def after_tick(self, ctx: TickContext) -> None:
+        grasp = self.grasp
+        assert (grasp.held is not None) == ctx.feedback.holding  # the driver's feedback says what is held
         if grasp.held is not None:
             p, _ = grasp.relative_pose(grasp.held)
             self.slip_m = max(self.slip_m, float(np.linalg.norm(p - grasp.grasp_pose[0])))
             if self._last is not None:
-                self.speed_mps = max(self.speed_mps, float(np.linalg.norm(tick.observation.tool_position - self._last))
-                                     / session.cfg.loop_dt_s)
-            self._last = tick.observation.tool_position.copy()
-        pin = session.world.pin
-        self.pin_z.append((tick.time_s, session.sim.client.getBasePositionAndOrientation(pin)[0][2]))
+                self.speed_mps = max(self.speed_mps, float(np.linalg.norm(ctx.observation.tool_position - self._last))
+                                     / ctx.dt_s)
+            self._last = ctx.observation.tool_position.copy()
+        pin = next(b.body_id for b in grasp.objects.values() if b.name == "pin")
+        self.pin_z.append((ctx.time_s, self.sim.client.getBasePositionAndOrientation(pin)[0][2]))
 
 
 def test_grasped_pin_stays_in_the_palm_at_full_speed_and_falls_when_let_go() -> None:
@@ -107,6 +114,7 @@ def test_grasped_pin_stays_in_the_palm_at_full_speed_and_falls_when_let_go() -> 
     drop = [Waypoint(dash[-1].position, rot, Gripper.OPEN, 0.8, 0.05, 0.2, label="let go")]
     watch = PalmWatch()
     with Session(cfg, driver=ScriptedDriver(pick + dash + drop), hooks=[watch]) as session:
+        watch.grasp = session.task.grasp
         m = session.run()
         let_go = next(e["time_s"] for e in m["events"] if e["kind"] == "release")
     assert m["grasps"] == 1 and m["drops"] == 0

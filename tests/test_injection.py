@@ -9,28 +9,36 @@ import pytest
 
 from app.core.config import SessionConfig
 from app.core.errors import ConfigError
+from app.core.feedback import Feedback
 from app.operator.hooks import add_arguments, build_hooks
 from app.session.hooks import SessionHook
-from app.session.injection import InjectedDriver, InjectionHook, LatencyHook
+from app.session.injection import InjectedDriver
 from app.session.loop import Session
 from tests.conftest import ConstantDriver
 
 
-def _run(*flags: str, duration_s: float = 3.0) -> tuple[dict, np.ndarray]:
+class Keep(SessionHook):
+    """The per-tick input-to-valve latency [s] every hook (and the recording) gets."""
+
+    def __init__(self) -> None:
+        self.seen: list[float] = []
+
+    def after_tick(self, ctx) -> None:
+        self.seen.append(ctx.latency_s)
+
+
+def _cfg(*flags: str, duration_s: float = 3.0) -> SessionConfig:
     parser = argparse.ArgumentParser()
     add_arguments(parser)
-    cfg = SessionConfig(duration_s=duration_s, extra=parser.parse_args(list(flags)))
-    hooks = build_hooks(cfg)
-    latency = next(h for h in hooks if isinstance(h, LatencyHook))
-    seen = []
+    return SessionConfig(duration_s=duration_s, extra=parser.parse_args(list(flags)))
 
-    class Keep(SessionHook):  # the per-tick value the recording gets
-        def after_tick(self, session, tick) -> None:
-            seen.append(latency.value)
 
-    with Session(cfg, hooks=[*hooks, Keep()]) as session:
+def _run(*flags: str, duration_s: float = 3.0) -> tuple[dict, np.ndarray]:
+    cfg = _cfg(*flags, duration_s=duration_s)
+    keep = Keep()
+    with Session(cfg, hooks=[*build_hooks(cfg), keep]) as session:
         metrics = session.run()
-    return metrics, np.array(seen)
+    return metrics, np.array(keep.seen)
 
 
 def test_an_injected_200_ms_delay_is_measured_as_200_ms() -> None:
@@ -55,17 +63,47 @@ def test_jitter_and_loss_are_seeded_and_counted() -> None:
     assert lat["mean"] > 0.09
 
 
+class Device(ConstantDriver):
+    """A connected device with an e-stop and counters, which records the feedback it is sent."""
+
+    estopped = False
+
+    def __init__(self, **fields: object) -> None:
+        super().__init__(**fields)
+        self.feedback: list[Feedback] = []
+        self.connects = 0
+
+    def connect(self) -> None:
+        super().connect()
+        self.connects += 1
+
+    def counters(self) -> dict[str, int]:
+        return {"frames": 7}
+
+    def send_feedback(self, feedback: Feedback) -> None:
+        self.feedback.append(feedback)
+
+
 def test_delayed_input_still_moves_the_arm_and_stale_input_does_not() -> None:
-    inner = ConstantDriver(enable=True, twist=(0.5, 0, 0, 0, 0, 0))
+    inner = Device(enable=True, twist=(0.5, 0, 0, 0, 0, 0))
     link = InjectedDriver(inner, delay_s=0.3)
     assert link.stale_after_s == pytest.approx(inner.stale_after_s + 0.3)
-    with Session(SessionConfig(duration_s=None), driver=inner, hooks=[InjectionHook(0.3, 0.0, 0.0)]) as session:
+    with Session(_cfg("--inject-delay", "300", duration_s=None), driver=inner) as session:
+        assert isinstance(session.driver, InjectedDriver) and session.driver.inner is inner
+        assert inner.connects == 1  # connected once, through the link that was put around it before
         for _ in range(25):
             session.tick()
         assert np.max(np.abs(session.observation.qd)) < 1e-9  # nothing has arrived in the first 0.3 s
         for _ in range(20):
             session.tick()
         assert np.max(np.abs(session.observation.qd)) > 0.01
+        inner.estopped = True  # the rest of the contract passes the link undelayed
+        session.tick()
+        assert session.driver.estopped and inner.feedback[-1].estop
+        assert len(inner.feedback) == 46
+        metrics = session.summary()
+    assert metrics["driver_counters"] == {"frames": 7}
+    assert metrics["injection"]["delay_s"] == pytest.approx(0.3) and metrics["injection"]["delivered"] > 10
 
 
 def test_bad_injection_values_are_rejected() -> None:

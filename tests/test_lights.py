@@ -1,5 +1,5 @@
 """Status lights (seed Tables 2 and 3) as state machines, driven through a real session by a driver whose
-dead-man, e-stop, health and faults the test controls; and their recording."""
+dead-man, e-stop, health and faults the test controls; the feedback the driver gets; and their recording."""
 
 from __future__ import annotations
 
@@ -10,14 +10,17 @@ import pytest
 
 from app.core.command import OperatorCommand
 from app.core.config import SessionConfig
-from app.operator.lights import (
+from app.core.errors import DriverError
+from app.core.feedback import Feedback
+from app.session.lights import (
     INTERFACE_STATES,
     MANIPULATOR_STATES,
     InterfaceLightMachine,
     Light,
     LightInputs,
-    LightsHook,
+    LightsConfig,
     ManipulatorLightMachine,
+    StatusLights,
 )
 from app.session.loop import Session
 from drivers.base import Driver, Health, HealthState
@@ -29,9 +32,10 @@ class Panel(Driver):
     name = "panel"
 
     def __init__(self) -> None:
-        self.deadman, self.estopped, self.raise_next = False, False, False
+        self.deadman, self.estopped, self.raise_next = False, False, None
         self.state = HealthState.OK
         self.connected = False
+        self.feedback: list[Feedback] = []
 
     def connect(self) -> None:
         self.connected = True
@@ -45,15 +49,18 @@ class Panel(Driver):
             return Health(HealthState.DISCONNECTED)
         return Health(HealthState.FAULT, "e-stop latched") if self.estopped else Health(self.state)
 
+    def send_feedback(self, feedback: Feedback) -> None:
+        self.feedback.append(feedback)
+
     def poll(self, now_s: float, obs: object) -> OperatorCommand | None:
-        if self.raise_next:
-            self.raise_next = False
-            raise RuntimeError("cable pulled")
+        if self.raise_next is not None:
+            exc, self.raise_next = self.raise_next, None
+            raise exc
         active = self.deadman and not self.estopped and self.state is HealthState.OK
         return OperatorCommand(timestamp_s=now_s, enable=active, twist=(0.3, 0, 0, 0, 0, 0) if active else (0.0,) * 6)
 
 
-def _states(lights: LightsHook) -> tuple[Light, Light]:
+def _states(lights: StatusLights) -> tuple[Light, Light]:
     return lights.interface.state, lights.manipulator.state
 
 
@@ -65,8 +72,10 @@ def test_every_state_event_pair_is_in_the_tables() -> None:
 
 
 def test_lights_follow_deadman_estop_fault_and_valves_in_a_session() -> None:
-    panel, lights = Panel(), LightsHook(fault_hold_s=0.05)
-    with Session(SessionConfig(duration_s=None), driver=panel, hooks=[lights]) as session:
+    panel = Panel()
+    with Session(SessionConfig(duration_s=None), driver=panel, lights=LightsConfig(fault_hold_s=0.05)) as session:
+        lights = session.lights
+
         def run(ticks: int = 3) -> tuple[Light, Light]:
             for _ in range(ticks):
                 session.tick()
@@ -84,9 +93,13 @@ def test_lights_follow_deadman_estop_fault_and_valves_in_a_session() -> None:
         assert run()[0] is Light.FAULT
         panel.deadman = False
         assert run() == (Light.ON, Light.ON)
-        panel.raise_next = True  # the driver raises once: a fault for that tick, then back to on
+        panel.raise_next = RuntimeError("cable pulled")  # the driver raises once: a fault for that tick, then on
         session.tick()
         assert lights.interface.state is Light.FAULT
+        assert run(1)[0] is Light.ON
+        panel.raise_next = DriverError("device lost: check the cable")  # a DriverError is a fault, not a rejection
+        session.tick()
+        assert lights.interface.state is Light.FAULT and panel.feedback[-1].fault
         assert run(1)[0] is Light.ON
         panel.state = HealthState.STALE  # the driver's watchdog tripped
         assert run()[0] is Light.FAULT
@@ -99,9 +112,10 @@ def test_lights_follow_deadman_estop_fault_and_valves_in_a_session() -> None:
         panel.disconnect()
         assert run(1)[0] is Light.OFF
         panel.connect()
-        metrics = session.metrics.summary(session, 1.0, "test")
-    assert metrics["lights"]["transitions"] >= 10
+        metrics = session.summary(1.0, "test")
+    assert metrics["lights"]["transitions"] == 17  # every change above, in and out
     assert set(metrics["lights"]["interface_s"]) == {"on", "actuated", "fault", "off"}
+    assert metrics["driver_errors"] == 2 and metrics["rejected_commands"] == 0
 
 
 @pytest.mark.parametrize(("start", "inputs", "expected"), [
@@ -119,8 +133,9 @@ def test_manipulator_error_latches_until_the_valves_rest(start: Light, inputs: L
 
 
 def test_joint_state_outside_its_limits_is_an_error() -> None:
-    lights = LightsHook(limit_tolerance_rad=0.0)
-    with Session(SessionConfig(duration_s=None), driver=Panel(), hooks=[lights]) as session:
+    exact = LightsConfig(limit_tolerance_rad=0.0)
+    with Session(SessionConfig(duration_s=None), driver=Panel(), lights=exact) as session:
+        lights = session.lights
         q = session.robot.home.copy()
         q[3] = session.robot.upper[3]  # at the elbow's limit: fine
         session.teleport(q)
@@ -134,9 +149,9 @@ def test_joint_state_outside_its_limits_is_an_error() -> None:
 def test_lights_are_recorded_with_state_name_and_colour(tmp_path) -> None:
     from rerun.chunk import RrdReader
 
-    panel, lights = Panel(), LightsHook()
+    panel = Panel()
     rrd = tmp_path / "lights.rrd"
-    with Session(SessionConfig(duration_s=None, record_path=rrd), driver=panel, hooks=[lights]) as session:
+    with Session(SessionConfig(duration_s=None, record_path=rrd), driver=panel) as session:
         for deadman in (False, True, False):
             panel.deadman = deadman
             for _ in range(20):
@@ -161,11 +176,12 @@ def test_console_shows_both_lights_and_the_camera_view() -> None:
     from app.operator.cameras.render import LoopRenderer
     from app.operator.console import TILE, ConsoleHook
 
-    panel, lights = Panel(), LightsHook()
+    panel = Panel()
     cams = CameraHook(CameraSettings(("head",), render_in="loop"), renderer_factory=lambda: LoopRenderer("tiny"))
-    console = ConsoleHook(lights, cams, refresh_hz=1000.0)
+    console = ConsoleHook(cams, refresh_hz=1000.0)
     cfg = SessionConfig(duration_s=None, headless=False)
-    with Session(cfg, driver=panel, hooks=[cams, lights, console]) as session:
+    with Session(cfg, driver=panel, hooks=[cams, console]) as session:
+        lights = session.lights
         panel.deadman = True
         for _ in range(3):
             session.tick()

@@ -13,8 +13,9 @@ import pytest
 
 from app.control.resolvers import ResolverInput, make_resolver
 from app.control.safety import SafetyLayer
-from app.core.command import OperatorCommand
+from app.core.command import Mode, OperatorCommand
 from app.core.config import SessionConfig
+from app.core.errors import DriverError
 from app.robot.robot_model import RobotModel
 from app.session.loop import Session
 from tests.conftest import HMM_URDF, ROOT, ConstantDriver
@@ -116,6 +117,16 @@ class _RaisingDriver(ConstantDriver):
         raise RuntimeError("device unplugged")
 
 
+class _LostDriver(ConstantDriver):
+    def poll(self, now_s: float, obs):
+        raise DriverError("the device stopped answering: check its cable")
+
+
+class _WrongShapeDriver(ConstantDriver):
+    def poll(self, now_s: float, obs):  # a valid command, but for an arm with three joints
+        return OperatorCommand(timestamp_s=now_s, enable=True, mode=Mode.JOINT_JOG, jog=(0.5, 0.5, 0.5))
+
+
 class _SilentDriver(ConstantDriver):
     def poll(self, now_s: float, obs):
         return None
@@ -126,15 +137,19 @@ class _InvalidDriver(ConstantDriver):
         return OperatorCommand(timestamp_s=now_s, enable=True, twist=(float("nan"),) * 6)
 
 
-@pytest.mark.parametrize(("driver_cls", "counter"), [(_RaisingDriver, "driver_errors"),
-                                                      (_SilentDriver, "missing_commands"),
-                                                      (_InvalidDriver, "rejected_commands")])
-def test_bad_drivers_leave_the_arm_still_and_the_loop_running(driver_cls: type, counter: str) -> None:
+# per tick: what each bad driver is counted as (a poll that raised also delivered nothing: missing)
+@pytest.mark.parametrize(("driver_cls", "counts"), [
+    (_RaisingDriver, {"driver_errors": 100, "missing_commands": 100, "rejected_commands": 0}),
+    (_LostDriver, {"driver_errors": 100, "missing_commands": 100, "rejected_commands": 0}),
+    (_SilentDriver, {"driver_errors": 0, "missing_commands": 100, "rejected_commands": 0}),
+    (_InvalidDriver, {"driver_errors": 0, "missing_commands": 100, "rejected_commands": 100}),
+    (_WrongShapeDriver, {"driver_errors": 0, "missing_commands": 0, "rejected_commands": 100})])
+def test_bad_drivers_leave_the_arm_still_and_the_loop_running(driver_cls: type, counts: dict[str, int]) -> None:
     with Session(SessionConfig(duration_s=1.0), driver=driver_cls()) as session:
         q0 = session.observation.q.copy()
         metrics = session.run()
     assert metrics["control_ticks"] == 100
-    assert metrics[counter] == 100
+    assert {key: metrics[key] for key in counts} == counts
     assert np.max(np.abs(session.observation.q - q0)) < 1e-3
 
 

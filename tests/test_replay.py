@@ -3,7 +3,6 @@ trajectory exactly; replayed with another resolver it drives that one, and the r
 
 from __future__ import annotations
 
-import importlib.util
 import json
 
 import numpy as np
@@ -13,14 +12,13 @@ from app.core.command_log import default_log_path, read_log
 from app.core.config import SessionConfig
 from app.session.command_log import CommandLogHook
 from app.session.hooks import SessionHook
-from app.session.injection import LatencyHook
 from app.session.loop import Session
 from app.tools.report import load_sessions, markdown_table
 from drivers.replay import ReplayDriver
 
-# The scripted pin_place session the issue asks for, through the grasp of the pin at ~7 s (contacts and the
-# grasp constraint must replay exactly too); the empty world's tour while pin_place is not written.
-WORLD, SECONDS = ("pin_place", 9.0) if importlib.util.find_spec("worlds.pin_place") else ("empty", 60.0)
+# The scripted pin_place session through the grasp of the pin at ~7 s (contacts and the grasp constraint must
+# replay exactly too).
+WORLD, SECONDS = "pin_place", 9.0
 
 
 class Trajectory(SessionHook):
@@ -29,15 +27,15 @@ class Trajectory(SessionHook):
     def __init__(self) -> None:
         self.q: list[np.ndarray] = []
 
-    def after_tick(self, session, tick) -> None:
-        self.q.append(tick.observation.q.copy())
+    def after_tick(self, ctx) -> None:
+        self.q.append(ctx.observation.q.copy())
 
 
 def _session(tmp_path, name: str, resolver: str = "seed", driver=None, poll_hz: float = 100.0,
              world: str = WORLD, seconds: float = SECONDS):
     rrd = tmp_path / f"{name}.rrd"
     traj = Trajectory()
-    hooks = [LatencyHook(), CommandLogHook(default_log_path(rrd)), traj]
+    hooks = [CommandLogHook(default_log_path(rrd)), traj]
     cfg = SessionConfig(world=world, driver="replay" if driver else "scripted", resolver=resolver,
                         duration_s=seconds, poll_hz=poll_hz, record_path=rrd)
     with Session(cfg, driver=driver, hooks=hooks) as session:

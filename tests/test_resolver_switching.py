@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.control.resolvers import make_resolver
 from app.core.config import SessionConfig
+from app.core.errors import UnknownNameError
+from app.session.hooks import SessionHook
 from app.session.loop import Session
 from tests.conftest import ConstantDriver
 
@@ -32,7 +33,7 @@ def test_switching_resolver_mid_session(before: str, after: str) -> None:
         session.teleport(POSE)
         qd = [session.tick().qd for _ in range(30)]
         steady = float(np.max(_jumps(qd[5:], session.robot.velocity_limit)))
-        session.resolver = make_resolver(after)
+        session.set_resolver(after)
         qd += [session.tick().qd for _ in range(30)]
     _settled(_jumps(qd, session.robot.velocity_limit), 30, steady)
 
@@ -57,3 +58,32 @@ def test_switching_frame_mid_session() -> None:
     jumps = _jumps(qd, limit)
     assert jumps[59] > 3 * steady + 1e-3  # the command really changed
     _settled(jumps, 60, steady)
+
+
+class Candidates(SessionHook):
+    """The resolver's chosen candidate of every tick (the seed resolver's locked joint; -1 for pinv)."""
+
+    def __init__(self) -> None:
+        self.seen: list[int] = []
+
+    def after_tick(self, ctx) -> None:
+        self.seen.append(ctx.candidate)
+
+
+def test_set_resolver_switches_the_resolver_the_next_tick_uses() -> None:
+    driver, seen = ConstantDriver(enable=True, twist=TWIST, speed_scale=0.4), Candidates()
+    with Session(SessionConfig(resolver="seed", actuators="ideal", duration_s=None), driver=driver,
+                 hooks=[seen]) as session:
+        session.teleport(POSE)
+        for _ in range(10):
+            session.tick()
+        session.set_resolver("pinv")
+        assert session.resolver.name == "pinv"
+        for _ in range(10):
+            session.tick()
+        with pytest.raises(UnknownNameError, match="choose one of"):
+            session.set_resolver("nope")
+        assert session.resolver.name == "pinv"  # an unknown name keeps the resolver in use
+        session.tick()
+    assert all(c >= 0 for c in seen.seen[:10])  # the seed resolver locks a joint every tick
+    assert seen.seen[10:] == [-1] * 11  # from the very next tick on, the pseudoinverse (no candidate)

@@ -10,11 +10,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from app.actuation.actuators import ACTUATORS
 from app.core.config import SessionConfig
 from app.robot.physics import Sim
 from app.robot.robot_model import RobotModel
-from app.session.hooks import SessionHook, TickRecord
+from app.session.context import TickContext
+from app.session.hooks import SessionHook
 from app.session.loop import Session
 from drivers.scripted import ScriptedDriver
 from tests.conftest import HMM_URDF, ConstantDriver
@@ -43,8 +43,8 @@ class ChainWatch(SessionHook):
     def __init__(self) -> None:
         self.gap_m, self.energy_j = -1.0, 0.0
 
-    def after_tick(self, session: Session, tick: TickRecord) -> None:
-        d = session.task.status.details
+    def after_tick(self, ctx: TickContext) -> None:
+        d = ctx.task.details
         self.gap_m = max(self.gap_m, d["max_link_gap_m"])
         self.energy_j = max(self.energy_j, d["kinetic_energy_j"])
 
@@ -75,7 +75,6 @@ def test_scripted_operator_completes_the_task(world: str, chain: str, resolver: 
         assert watch.gap_m <= GAP_LIMIT_M and watch.energy_j < ENERGY_LIMIT_J
 
 
-@pytest.mark.skipif("hydraulic" not in ACTUATORS, reason="hydraulic actuators are not registered")
 def test_pin_place_with_hydraulic_actuators() -> None:
     with Session(_cfg("pin_place", actuators="hydraulic")) as session:
         m = session.run()
@@ -178,20 +177,24 @@ def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def test_collision_chain_holds_together_when_the_arm_hits_it_at_full_speed() -> None:
-    """The tool sweeps through the hanging chain as fast as the joints allow (1.5 s)."""
+    """The tool sweeps through the hanging chain as fast as the joints allow (1.5 s), 0.12 m behind its axis, so
+    the palm (not only the fingers, whose touch of a graspable link is manipulation) strikes the links."""
     cfg = replace(_cfg("hoist_chain", "pinv", duration=1.5, chain="collision"), max_linear_mps=1.5)
     watch = ChainWatch()
     with Session(cfg, driver=ConstantDriver(enable=True, twist=(1.0, 0.0, 0.0, 0.0, 0.0, 0.0)),
                  hooks=[watch]) as session:
-        last = session.teleport(_ik(session.robot, np.array([1.322 - 0.45, 1.85, 1.40]))).tool_position
+        last = session.teleport(_ik(session.robot, np.array([1.322 - 0.45, 1.85 + 0.12, 1.40]))).tool_position
         speed = 0.0
         while session.time_s < 1.5:
             obs = session.tick()
             speed = max(speed, float(np.linalg.norm(obs.tool_position - last)) / cfg.loop_dt_s)
             last = obs.tool_position
         moved = session.world.chain.link_poses()[0][0][0] - 1.322
+        m = session.summary()
     assert speed > 1.0 and moved > 0.3  # it was hit hard
     assert watch.gap_m <= GAP_LIMIT_M and watch.energy_j < ENERGY_LIMIT_J
+    assert m["collisions"] > 0 and m["peak_contact_force_N"] > 0  # the hit is counted, with its force
+    assert [e["kind"] for e in m["events"]].count("collision") == m["collisions"]
 
 
 def _ik(robot: RobotModel, target: np.ndarray) -> np.ndarray:

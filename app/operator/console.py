@@ -5,27 +5,29 @@ light (Table 2) and the manipulator light (Table 3) with their state and reason;
 and gripper of the command the loop acts on; which safety limiter acts and how hard; the task status;
 one bar per joint showing where it sits in its range (red within ``warn_fraction`` of a limit). The
 bottom strip belongs to a driver that draws its own help (the keyboard driver: its keys are typed into
-this window) through ``driver.attach_surface(surface)``.
+this window) through ``attach_surface(surface)`` (:class:`~drivers.base.ConsoleAttachable`).
+
+Console keys: a driver that declares ``console_keys`` (an interface without buttons of its own, e.g. a phone
+app that streams only its orientation) gets, every tick, the subset of those keys held in this window
+(tracked from the key events, so nothing stays held when the window loses focus). A driver that reads the
+pygame event queue itself (the keyboard driver) declares none, and then the console leaves key events queued.
 
 The window redraws at ``refresh_hz`` (not every tick) so it costs the loop little; closing it ends the
-session cleanly. Headless sessions build no console: the same state is in the recording.
+session cleanly (``request_stop``). Headless sessions build no console: the same state is in the recording.
 """
 
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
 from app.core.errors import ConfigError
+from app.core.feedback import LightState
 from app.operator.cameras.hook import CameraHook
-from app.operator.lights import LightsHook
-from app.session.hooks import SessionHook, TickRecord
-
-if TYPE_CHECKING:
-    from app.session.loop import Session
+from app.session.context import SessionInfo, TickContext
+from app.session.hooks import SessionHook
 
 BG, FG, DIM, WARN = (22, 24, 30), (230, 230, 230), (90, 95, 105), (230, 60, 50)
 TILE = (320, 240)  # [px] camera tile size on screen
@@ -36,23 +38,23 @@ class ConsoleHook(SessionHook):
     """The pygame console (see module docstring).
 
     Args:
-        lights: the session's lights hook (None: lights not shown).
         cameras: the session's camera hook (None: no camera views).
         refresh_hz: redraw rate [Hz] of wall time (interactive sessions run in real time).
         warn_fraction: a joint closer than this fraction of its range to a limit is drawn red.
     """
 
-    def __init__(self, lights: LightsHook | None = None, cameras: CameraHook | None = None,
-                 refresh_hz: float = 15.0, warn_fraction: float = 0.1) -> None:
+    def __init__(self, cameras: CameraHook | None = None, refresh_hz: float = 15.0,
+                 warn_fraction: float = 0.1) -> None:
         if not refresh_hz > 0 or not 0 < warn_fraction < 0.5:
             raise ConfigError(f"console: need refresh_hz > 0 [Hz] and 0 < warn_fraction < 0.5, got {refresh_hz}, "
                               f"{warn_fraction}")
-        self.lights, self.cameras = lights, cameras
+        self.cameras = cameras
         self.every_s, self.warn_fraction = 1.0 / refresh_hz, warn_fraction
         self.redraws = 0
+        self.held: frozenset[str] = frozenset()  # console keys held now
         self._pg = None
 
-    def on_start(self, session: Session) -> None:
+    def on_start(self, info: SessionInfo) -> None:
         if os.environ.get("SDL_VIDEODRIVER") != "dummy" and not (os.environ.get("DISPLAY")
                                                                   or os.environ.get("WAYLAND_DISPLAY")):
             raise ConfigError("the operator console needs a display; run with --headless (no console) or --no-console")
@@ -72,22 +74,36 @@ class ConsoleHook(SessionHook):
         self._tiles: dict[str, tuple[float, object]] = {}
         self._glyphs: dict[tuple[str, tuple[int, int, int]], object] = {}
         self._last_draw_s = -np.inf
-        attach = getattr(session.driver, "attach_surface", None)
-        if callable(attach):
-            attach(self.screen.subsurface((0, height - DRIVER_STRIP_H, width, DRIVER_STRIP_H)))
-        elif hasattr(session.driver, "_screen"):  # a pygame-window driver that cannot share the window
-            raise ConfigError(f"the {session.driver.name} driver draws its own pygame window and has no "
-                              "attach_surface(surface); run with --no-console")
-        self._tick: TickRecord | None = None
+        self.joint_names, self.lower, self.upper = info.joint_names, info.lower, info.upper
+        console = info.console
+        if console.attach_surface is not None:
+            console.attach_surface(self.screen.subsurface((0, height - DRIVER_STRIP_H, width, DRIVER_STRIP_H)))
+        self._keys, self._on_keys = frozenset(console.keys), console.on_keys
+        self._tick: TickContext | None = None
 
-    def after_tick(self, session: Session, tick: TickRecord) -> None:
+    def after_tick(self, ctx: TickContext) -> None:
         pg = self._pg
-        for _ in pg.event.get(pg.QUIT):  # only QUIT: key events stay queued for a keyboard driver
-            raise KeyboardInterrupt("console window closed")
-        self._tick = tick
-        if tick.time_s - self._last_draw_s >= self.every_s - 1e-9:
-            self._last_draw_s = tick.time_s
-            self.draw(session, tick)
+        for _ in pg.event.get(pg.QUIT):  # only QUIT (and key events a driver asked for): the rest stay queued
+            ctx.request_stop("console window closed")
+        if self._keys:
+            self._read_keys()
+            self._on_keys(self.held)
+        self._tick = ctx
+        if ctx.time_s - self._last_draw_s >= self.every_s - 1e-9:
+            self._last_draw_s = ctx.time_s
+            self.draw(ctx)
+
+    def _read_keys(self) -> None:
+        """Update ``held`` from the key and focus events since the last tick."""
+        pg, held = self._pg, set(self.held)
+        for event in pg.event.get((pg.KEYDOWN, pg.KEYUP, pg.WINDOWFOCUSLOST)):
+            if event.type == pg.WINDOWFOCUSLOST:
+                held.clear()  # the key-up events go to another window: nothing counts as held any more
+                continue
+            name = pg.key.name(event.key)
+            if name in self._keys:
+                (held.add if event.type == pg.KEYDOWN else held.discard)(name)
+        self.held = frozenset(held)
 
     # -- drawing ------------------------------------------------------------------------------------------
     def _text(self, text: str, pos: tuple[int, int], colour: tuple[int, int, int] = FG) -> None:
@@ -118,20 +134,17 @@ class ConsoleHook(SessionHook):
             self.screen.blit(cached[1], rect)
             self._text(f"{name}  {1e3 * (self._tick.time_s - t):.0f} ms old", (rect.x + 6, rect.y + 4))
 
-    def _light(self, which: str, label: str, x: int, y: int) -> None:
-        name, rgb = self.lights.colour(which)
-        machine = self.lights.interface if which == "interface" else self.lights.manipulator
-        self._pg.draw.circle(self.screen, rgb, (x + 16, y + 16), 14)
-        self._text(f"{label}: {machine.state.value} ({name})", (x + 40, y + 2))
-        reason = self.lights.reason[which]
-        if reason:
-            self._text(reason[:60], (x + 40, y + 20), DIM)
+    def _light(self, light: LightState, label: str, x: int, y: int) -> None:
+        self._pg.draw.circle(self.screen, light.rgb, (x + 16, y + 16), 14)
+        self._text(f"{label}: {light.state} ({light.colour})", (x + 40, y + 2))
+        if light.reason:
+            self._text(light.reason[:60], (x + 40, y + 20), DIM)
 
-    def _joint_bars(self, session: Session, x: int, y: int) -> None:
-        pg, robot = self._pg, session.robot
+    def _joint_bars(self, x: int, y: int) -> None:
+        pg = self._pg
         q = self._tick.observation.q
-        frac = (q - robot.lower) / (robot.upper - robot.lower)  # (n,) position within the range
-        for i, name in enumerate(robot.joint_names):
+        frac = (q - self.lower) / (self.upper - self.lower)  # (n,) position within the range
+        for i, name in enumerate(self.joint_names):
             row = y + 18 * i
             near = min(frac[i], 1 - frac[i]) < self.warn_fraction
             self._text(name[:14], (x, row), WARN if near else FG)
@@ -139,34 +152,33 @@ class ConsoleHook(SessionHook):
             pos = int(np.clip(frac[i], 0, 1) * 196)
             pg.draw.rect(self.screen, WARN if near else (80, 200, 120), (x + 120 + pos, row + 1, 4, 14))
 
-    def draw(self, session: Session, tick: TickRecord) -> None:
+    def draw(self, tick: TickContext) -> None:
         """Redraw the whole console for ``tick``."""
         pg, cmd = self._pg, tick.command
         self.screen.fill(BG, (0, 0, self.screen.get_width(), self.screen.get_height() - DRIVER_STRIP_H))
         self._camera_tiles()
         x, y = 10, self._status_y
-        if self.lights is not None:
-            self._light("interface", "interface", x, y)
-            self._light("manipulator", "manipulator", x, y + 46)
+        self._light(tick.feedback.interface, "interface", x, y)
+        self._light(tick.feedback.manipulator, "manipulator", x, y + 46)
         speed = f"{cmd.speed_scale:.2f}"
         self._text(f"mode {cmd.mode.value}   frame {cmd.frame.value}   speed {speed}   gripper {cmd.gripper.value}"
                    f"   dead-man {'HELD' if cmd.enable else 'released'}", (x, y + 100))
         limiter = tick.safety.limiter
         self._text(f"limiter: {limiter or 'none'}" + (f" (severity {tick.safety.severity:.2f})" if limiter else ""),
                    (x, y + 124), WARN if limiter else FG)
-        status = session.world.status(session.sim)
+        status = tick.task
         self._text(f"task: {status.phase or '-'}   progress {100 * status.progress:.0f}%"
                    f"{'   SUCCESS' if status.success else ''}   t = {tick.time_s:.1f} s", (x, y + 148))
         pg.draw.rect(self.screen, DIM, (x, y + 172, 300, 10), 1)
         pg.draw.rect(self.screen, (80, 160, 255), (x, y + 172, int(300 * np.clip(status.progress, 0, 1)), 10))
-        self._joint_bars(session, 480, y)
+        self._joint_bars(480, y)
         pg.display.flip()
         self.redraws += 1
 
     def metrics(self) -> dict[str, object]:
         return {"console_redraws": self.redraws}
 
-    def on_close(self, session: Session) -> None:
+    def on_close(self) -> None:
         if self._pg is not None:
             self._pg.display.quit()
             self._pg = None

@@ -1,9 +1,10 @@
 """Operator feedback and session review, assembled for the CLI: the flags (:func:`add_arguments`) and the
 session hooks they ask for (:func:`build_hooks`), in the order they must run.
 
-Order: review layout (and the live viewer, which must come before anything else is logged), the
-injected link (it wraps the driver the later hooks look at), latency, the command log, cameras, lights,
-the console (interactive only; it shows the cameras and lights), and the clean-stop hook last.
+Order (the loop calls hooks in list order, after its own stages: task, status lights, driver feedback):
+review layout (and the live viewer, which must come before anything else is logged), the command log,
+cameras, the console (interactive only; it shows the cameras and lights), and the clean-stop hook last.
+The injected link (``--inject-*``) is no hook: the session puts it around the driver before connecting it.
 """
 
 from __future__ import annotations
@@ -17,12 +18,10 @@ from app.core.config import SessionConfig
 from app.core.errors import ConfigError
 from app.operator import cameras
 from app.operator.console import ConsoleHook
-from app.operator.lights import LightsHook
 from app.operator.review import ReviewHook, has_display
 from app.recording.repair import compact
 from app.session.command_log import CommandLogHook
 from app.session.hooks import SessionHook
-from app.session.injection import InjectionHook, LatencyHook
 from app.session.stop import StopHook
 
 
@@ -56,10 +55,6 @@ def build_hooks(cfg: SessionConfig) -> list[SessionHook]:
     if viewer and (cfg.record_path is None or not has_display()):
         raise ConfigError("--viewer needs --record PATH (the viewer shows the recording live) and a display")
     hooks: list[SessionHook] = [ReviewHook(names, viewer=viewer, record_hz=getattr(args, "record_hz", None))]
-    delay, jitter, loss = (getattr(args, k, 0.0) for k in ("inject_delay", "inject_jitter", "inject_loss"))
-    if delay or jitter or loss:
-        hooks.append(InjectionHook(delay / 1e3, jitter / 1e3, loss))
-    hooks.append(LatencyHook())
     log_path = getattr(args, "commands_out", None)
     if log_path is None and cfg.record_path is not None:
         log_path = default_log_path(cfg.record_path)
@@ -68,10 +63,8 @@ def build_hooks(cfg: SessionConfig) -> list[SessionHook]:
     camera_hook = cameras.CameraHook(camera_settings) if camera_settings is not None else None
     if camera_hook is not None:
         hooks.append(camera_hook)
-    lights = LightsHook()
-    hooks.append(lights)
     if not cfg.headless and not getattr(args, "no_console", False):
-        hooks.append(ConsoleHook(lights, camera_hook, getattr(args, "console_hz", 15.0)))
+        hooks.append(ConsoleHook(camera_hook, getattr(args, "console_hz", 15.0)))
     hooks.append(StopHook())
     return hooks
 

@@ -10,17 +10,15 @@ import argparse
 import os
 import subprocess
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from app.core.errors import ConfigError
 from app.recording.recorder import default_blueprint
 from app.recording.repair import rerun_cli
-from app.session.hooks import SessionHook, TickRecord
-
-if TYPE_CHECKING:
-    from app.session.loop import Session
+from app.session.context import SessionInfo, TickContext
+from app.session.hooks import SessionHook
+from app.session.telemetry import TelemetrySink
 
 PATH_COLOUR = (255, 60, 200)
 
@@ -28,36 +26,38 @@ PATH_COLOUR = (255, 60, 200)
 class ReviewHook(SessionHook):
     """Sends the layout once and logs the tool path as one ``/tool_path`` segment every ``segment_s`` [s];
     with ``viewer`` it first connects a live Rerun viewer (``--viewer``); ``record_hz`` thins the per-tick
-    telemetry (``--record-hz``). Put it first among the hooks."""
+    telemetry (``--record-hz``). ``build_hooks`` puts it first, so the live viewer is connected before any
+    other hook logs."""
 
     def __init__(self, cameras: tuple[str, ...] = (), segment_s: float = 0.25, viewer: bool = False,
                  record_hz: float | None = None) -> None:
         self.cameras, self.segment_s, self.viewer, self.record_hz = cameras, segment_s, viewer, record_hz
         self._points: list[np.ndarray] = []
 
-    def on_start(self, session: Session) -> None:
-        if session.recorder is not None:
-            if self.viewer:
-                session.recorder.live_viewer(rerun_cli())
-            session.recorder.layout(default_blueprint(self.cameras))
-            if self.record_hz is not None:
-                session.recorder.set_rate(self.record_hz, session.cfg.loop_hz)
-        self._points = [session.observation.tool_position.copy()]
-        self._since_s = session.time_s
+    def on_start(self, info: SessionInfo) -> None:
+        self._sink: TelemetrySink = info.sink
+        if self.viewer:
+            info.sink.live_viewer(rerun_cli())
+        info.sink.layout(default_blueprint(self.cameras))
+        if self.record_hz is not None:
+            info.sink.set_rate(self.record_hz, info.cfg.loop_hz)
+        self._points = [info.observation.tool_position.copy()]
+        self._since_s = self._now_s = info.time_s
 
-    def after_tick(self, session: Session, tick: TickRecord) -> None:
-        self._points.append(tick.observation.tool_position.copy())
-        if tick.time_s - self._since_s >= self.segment_s - 1e-9:
-            self._send(session, tick.time_s)
+    def after_tick(self, ctx: TickContext) -> None:
+        self._points.append(ctx.observation.tool_position.copy())
+        self._now_s = ctx.time_s
+        if ctx.time_s - self._since_s >= self.segment_s - 1e-9:
+            self._send(ctx.time_s)
 
-    def _send(self, session: Session, time_s: float) -> None:
-        if session.recorder is not None and len(self._points) > 1:
-            session.recorder.strip("/tool_path", time_s, np.array(self._points), PATH_COLOUR)
+    def _send(self, time_s: float) -> None:
+        if len(self._points) > 1:
+            self._sink.strip("/tool_path", time_s, np.array(self._points), PATH_COLOUR)
         self._points = self._points[-1:]  # the next segment starts where this one ends
         self._since_s = time_s
 
-    def on_close(self, session: Session) -> None:
-        self._send(session, session.time_s)
+    def on_close(self) -> None:
+        self._send(self._now_s)
 
 
 def has_display() -> bool:

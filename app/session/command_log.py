@@ -5,13 +5,11 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from app.core.command_log import FORMAT, VERSION, command_to_dict
-from app.session.hooks import SessionHook, TickRecord
-
-if TYPE_CHECKING:
-    from app.session.loop import Session
+from app.session.context import SessionInfo, TickContext
+from app.session.hooks import SessionHook
 
 
 class CommandLogHook(SessionHook):
@@ -22,23 +20,23 @@ class CommandLogHook(SessionHook):
         self.ticks = 0
         self._fd: int | None = None
 
-    def on_start(self, session: Session) -> None:
-        cfg = session.cfg
+    def on_start(self, info: SessionInfo) -> None:
+        cfg = info.cfg
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         self._health = ""
         header = {"format": FORMAT, "version": VERSION, "loop_hz": cfg.loop_hz, "poll_hz": cfg.poll_hz,
-                  "stale_after_s": session.driver.stale_after_s, "driver": cfg.driver, "world": cfg.world,
+                  "stale_after_s": info.stale_after_s, "driver": cfg.driver, "world": cfg.world,
                   "resolver": cfg.resolver, "actuators": cfg.actuators, "controller": cfg.controller,
-                  "seed": cfg.seed, "joints": session.robot.n}
+                  "seed": cfg.seed, "joints": len(info.joint_names)}
         self._write(header)
 
     def _write(self, data: dict[str, Any]) -> None:
         os.write(self._fd, (json.dumps(data, separators=(",", ":")) + "\n").encode())
 
-    def after_tick(self, session: Session, tick: TickRecord) -> None:
-        line: dict[str, Any] = {"t": tick.time_s - session.cfg.loop_dt_s, "c": command_to_dict(tick.command)}
-        health = session.driver.health.state.value
+    def after_tick(self, ctx: TickContext) -> None:
+        line: dict[str, Any] = {"t": ctx.time_s - ctx.dt_s, "c": command_to_dict(ctx.command)}
+        health = ctx.health.state.value
         if health != self._health:
             line["h"] = self._health = health
         self._write(line)
@@ -47,7 +45,7 @@ class CommandLogHook(SessionHook):
     def metrics(self) -> dict[str, object]:
         return {"commands_log": str(self.path)}
 
-    def on_close(self, session: Session) -> None:
+    def on_close(self) -> None:
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None

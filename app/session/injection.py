@@ -1,32 +1,30 @@
-"""Latency, jitter and loss on the command path (``--inject-delay MS --inject-jitter MS --inject-loss P``),
-and the measured input-to-valve latency every session records.
+"""Latency, jitter and loss on the command path (``--inject-delay MS --inject-jitter MS --inject-loss P``).
 
-:class:`InjectedDriver` wraps any driver: each new command is lost with probability ``loss``, else it
-arrives ``delay + U(-jitter, +jitter)`` seconds (never less than 0) after it was polled, on the loop
-clock, from a seeded RNG (the session seed: reproducible). Of the commands that have arrived the newest
-is delivered; one overtaken by a newer command is discarded, as a teleoperation link would. The wrapper
-extends the inner driver's ``stale_after_s`` by ``delay + jitter`` so delayed input still acts.
+:class:`InjectedDriver` decorates any driver before the session connects it: each new command is lost with
+probability ``loss``, else it arrives ``delay + U(-jitter, +jitter)`` seconds (never less than 0) after it was
+polled, on the loop clock, from a seeded RNG (the session seed: reproducible). Of the commands that have
+arrived the newest is delivered; one overtaken by a newer command is discarded, as a teleoperation link
+would. The link extends the inner driver's ``stale_after_s`` by ``delay + jitter`` so delayed input still acts.
+It forwards the rest of the Driver contract explicitly (health, e-stop, raw inputs, counters, feedback,
+console keys); ``finished`` waits for the link to empty.
 
-:class:`LatencyHook` summarises the input-to-valve latency [s] the loop records each tick as
-``/telemetry/latency/input_to_valve_s`` (the tick's start, when the command reaches the actuators, minus
-the command's timestamp, when its input was read) over the ticks with the dead-man held, for the metrics.
+The loop measures the input-to-valve latency [s] once per tick, injected or not (``TickContext.latency_s``,
+``/telemetry/latency/input_to_valve_s``, the metrics' ``input_to_valve_latency_s``).
 """
 
 from __future__ import annotations
 
 import heapq
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from app.core.command import OperatorCommand
+from app.core.config import SessionConfig
 from app.core.errors import ConfigError
+from app.core.feedback import Feedback
 from app.core.observation import Observation
-from app.session.hooks import SessionHook, TickRecord
 from drivers.base import Driver, Health
-
-if TYPE_CHECKING:
-    from app.session.loop import Session
 
 
 class InjectedDriver(Driver):
@@ -46,20 +44,14 @@ class InjectedDriver(Driver):
         self.inner, self.delay_s, self.jitter_s, self.loss = inner, delay_s, jitter_s, loss
         self.name = inner.name
         self.stale_after_s = inner.stale_after_s + delay_s + jitter_s
+        self.console_keys = inner.console_keys
         self._rng = np.random.default_rng([seed, 0x1A7E])
         self._queue: list[tuple[float, int, OperatorCommand]] = []  # (arrival [s], sequence, command)
         self._sent = 0
         self._delivered = -1
         self.counts = {"sent": 0, "lost": 0, "overtaken": 0, "delivered": 0}
 
-    def __getattr__(self, name: str) -> Any:  # estopped, finished, ... of the inner driver
-        return getattr(self.inner, name)
-
-    @property
-    def finished(self) -> bool:
-        """The inner driver finished and nothing is left on the link."""
-        return bool(getattr(self.inner, "finished", False)) and not self._queue
-
+    # -- the Driver contract, forwarded ---------------------------------------------------------------------
     def connect(self) -> None:
         self.inner.connect()
 
@@ -70,6 +62,28 @@ class InjectedDriver(Driver):
     def health(self) -> Health:
         return self.inner.health
 
+    @property
+    def finished(self) -> bool:
+        """The inner driver finished and nothing is left on the link."""
+        return self.inner.finished and not self._queue
+
+    @property
+    def estopped(self) -> bool:
+        return self.inner.estopped
+
+    def raw_state(self) -> dict[str, float]:
+        return self.inner.raw_state()
+
+    def counters(self) -> dict[str, int]:
+        return self.inner.counters()
+
+    def send_feedback(self, feedback: Feedback) -> None:
+        self.inner.send_feedback(feedback)
+
+    def on_console_keys(self, pressed: frozenset[str]) -> None:
+        self.inner.on_console_keys(pressed)
+
+    # -- the link -------------------------------------------------------------------------------------------
     def poll(self, now_s: float, obs: Observation | None) -> OperatorCommand | None:
         cmd = self.inner.poll(now_s, obs)
         if cmd is not None:
@@ -95,38 +109,15 @@ class InjectedDriver(Driver):
         self.counts["delivered"] += 1
         return newest[1]
 
-
-class InjectionHook(SessionHook):
-    """Puts the session's driver behind an :class:`InjectedDriver` before the first tick."""
-
-    def __init__(self, delay_s: float, jitter_s: float, loss: float) -> None:
-        self.delay_s, self.jitter_s, self.loss = delay_s, jitter_s, loss
-        self.link: InjectedDriver | None = None
-
-    def on_start(self, session: Session) -> None:
-        self.link = InjectedDriver(session.driver, self.delay_s, self.jitter_s, self.loss, session.cfg.seed)
-        session.driver = self.link  # already connected: the session disconnects it through the wrapper
-
-    def metrics(self) -> dict[str, object]:
-        counts = dict(self.link.counts) if self.link is not None else {}
-        return {"injection": {"delay_s": self.delay_s, "jitter_s": self.jitter_s, "loss": self.loss, **counts}}
+    def metrics(self) -> dict[str, Any]:
+        """The link's settings and counts, for the session's metrics (``injection``)."""
+        return {"injection": {"delay_s": self.delay_s, "jitter_s": self.jitter_s, "loss": self.loss,
+                              **self.counts}}
 
 
-class LatencyHook(SessionHook):
-    """Input-to-valve latency [s] statistics over the enabled ticks (see module docstring)."""
-
-    def __init__(self) -> None:
-        self.value = 0.0
-        self._enabled: list[float] = []
-
-    def after_tick(self, session: Session, tick: TickRecord) -> None:
-        self.value = (tick.time_s - session.cfg.loop_dt_s) - tick.command.timestamp_s
-        if tick.command.enable:
-            self._enabled.append(self.value)
-
-    def metrics(self) -> dict[str, object]:
-        lat = np.asarray(self._enabled)
-        if not lat.size:
-            return {"input_to_valve_latency_s": None}
-        return {"input_to_valve_latency_s": {"mean": float(lat.mean()), "p50": float(np.percentile(lat, 50)),
-                                             "p95": float(np.percentile(lat, 95)), "max": float(lat.max())}}
+def inject(driver: Driver, cfg: SessionConfig) -> InjectedDriver | None:
+    """``driver`` behind the link ``cfg`` asks for (``--inject-*`` flags, [ms]), or None when it asks for none."""
+    delay, jitter, loss = (getattr(cfg.extra, k, 0.0) for k in ("inject_delay", "inject_jitter", "inject_loss"))
+    if not (delay or jitter or loss):
+        return None
+    return InjectedDriver(driver, delay / 1e3, jitter / 1e3, loss, cfg.seed)

@@ -1,5 +1,6 @@
 """The one loop owner: poll driver -> OperatorCommand -> resolver + safety -> actuator -> physics -> sensing
--> recorder, once per control tick. Only this module advances time.
+(task stage) -> status lights and driver feedback -> hooks -> telemetry, once per control tick. Only this module
+advances time.
 
 Headless sessions run as fast as they can and are deterministic (same inputs, same seed: bit-identical
 joint trajectories); interactive sessions are paced to the wall clock and count overruns.
@@ -13,46 +14,65 @@ from typing import Any
 import numpy as np
 
 from app.actuation.actuators import ACTUATORS, Actuator, JointCommand
-from app.control.resolvers import ResolverInput, make_resolver
+from app.control.resolvers import make_resolver
 from app.control.safety import SafetyLayer, SafetyResult
-from app.core.command import Frame, Gripper, Mode, OperatorCommand, stop_command
+from app.core.command import Gripper, Mode, OperatorCommand, stop_command
 from app.core.config import SessionConfig
-from app.core.errors import HmmError
+from app.core.errors import CommandError
+from app.core.feedback import Feedback
 from app.core.observation import Observation
 from app.recording.recorder import Recorder
 from app.robot.physics import Sim
 from app.robot.robot_model import RobotModel
-from app.session.hooks import SessionHook, TickRecord
+from app.session.context import ConsoleAccess, Event, KinematicState, SessionInfo, TickContext
+from app.session.gate import CommandGate
+from app.session.hooks import SessionHook
+from app.session.injection import InjectedDriver, inject
+from app.session.lights import LightsConfig, StatusLights
 from app.session.metrics import SessionMetrics
 from app.session.progress import ProgressBar
-from app.session.task import TaskMonitor
+from app.session.schema import latency_scalars, loop_scalars, prefixed
+from app.session.task import TaskMonitor, TaskTick
+from app.session.telemetry import NullSink, RecordingSink
 from app.session.timing import CycleTimer
+from app.session.twist import resolve
 from drivers import get_driver_plugin
-from drivers.base import Driver, DriverContext
+from drivers.base import ConsoleAttachable, Driver, DriverContext, Health
 from worlds import get_world_plugin
 from worlds.base import World
 
 GRIPPER_SPEED = {Gripper.OPEN: 1.0, Gripper.CLOSE: -1.0, Gripper.HOLD: 0.0}
-POSITION_GAIN = 5.0  # [1/s] joint-position mode servo for the velocity interface: qd = gain * (target - q)
-LIMITERS = ("", "nonfinite", "position", "velocity", "singularity")
 
 
 class Session:
-    """One teleoperation session (see module docstring). Use as a context manager or call close()."""
+    """One teleoperation session (see module docstring). Use as a context manager or call close().
+
+    Args:
+        cfg: the session's configuration.
+        driver: the operator's driver (None: the one ``cfg.driver`` names); world: likewise ``cfg.world``.
+        hooks: observers called after every tick, in this order.
+        lights: status light thresholds (None: the defaults).
+    """
 
     def __init__(self, cfg: SessionConfig, driver: Driver | None = None, world: World | None = None,
-                 hooks: list[SessionHook] | None = None) -> None:
+                 hooks: list[SessionHook] | None = None, lights: LightsConfig | None = None) -> None:
         self.cfg = cfg
         self.hooks: list[SessionHook] = list(hooks or [])
+        self._started: list[SessionHook] = []  # hooks whose on_start returned (they get on_close)
+        self._connected = False
+        self.sink: NullSink | RecordingSink = NullSink()
+        self.task: TaskMonitor | None = None
         self.robot = RobotModel(cfg.urdf, cfg.tool_link, None if cfg.home is None else np.array(cfg.home))
         self.sim = Sim(self.robot, cfg.physics_dt_s, gui=cfg.gui)
         try:
-            self._setup(driver, world)
+            self._setup(driver, world, lights or LightsConfig())
         except BaseException:
-            self.sim.close()
+            self.close()
             raise
 
-    def _setup(self, driver: Driver | None, world: World | None) -> None:
+    def _setup(self, driver: Driver | None, world: World | None, lights: LightsConfig) -> None:
+        """Build the world, the driver (behind any injected link), resolver, safety, actuators, recording, the
+        task stage and the lights; sense once; connect the driver; start the hooks in order."""
         cfg, robot = self.cfg, self.robot
         self.world = world or get_world_plugin(cfg.world).create(cfg.extra)
         self.world.build(self.sim)
@@ -62,7 +82,9 @@ class Session:
         self.plan = self.world.plan(self.home_pose)
         ctx = DriverContext(tuple(robot.joint_names), robot.lower, robot.upper, robot.home,
                             tuple(self.plan), cfg.extra)
-        self.driver = driver or get_driver_plugin(cfg.driver).create(ctx)
+        self.device = driver or get_driver_plugin(cfg.driver).create(ctx)  # the operator's own driver
+        self.link: InjectedDriver | None = inject(self.device, cfg)  # latency/loss injection, before connect
+        self.driver: Driver = self.link or self.device  # what the loop polls
         self.resolver = make_resolver(cfg.resolver)
         self.safety = SafetyLayer(robot.lower, robot.upper, robot.velocity_limit,
                                   margin_rad=getattr(cfg.extra, "limit_margin", 0.01),
@@ -71,114 +93,74 @@ class Session:
         self.actuator: Actuator = ACTUATORS.get(cfg.actuators)(cfg)
         self.actuator.attach(self.sim)
         self._n_locked = max(1, robot.n - 6)  # redundant joints the seed resolver locks
-        self._measured_q = getattr(self.actuator, "measured_q", None)  # encoder readings, if the backend has them
         self.timer = CycleTimer(cfg.loop_dt_s)
         self.metrics = SessionMetrics(cfg, robot.velocity_limit)
-        self.recorder = None
-        if cfg.record_path is not None:
-            self.recorder = Recorder(cfg.record_path, robot.urdf_path, robot.joint_names,
-                                     [n for n in robot.off_chain_joints if n.endswith("finger_joint")])
+        self._recording = cfg.record_path is not None
+        if self._recording:
+            self.sink = RecordingSink(Recorder(cfg.record_path, robot.urdf_path, robot.joint_names,
+                                               [n for n in robot.off_chain_joints if n.endswith("finger_joint")]))
         self.time_s = 0.0
-        self.ignore_contacts: set[int] = set()  # body ids whose contact with the arm is not "contact" (held)
         self._tick = 0
-        self._last_cmd: OperatorCommand | None = None
         self._last_limiter = ""
-        self._poll_every = max(1, round(cfg.loop_hz / cfg.poll_hz))
-        self._input_latency_s = 0.0
-        self._raw_state = getattr(self.driver, "raw_state", None)
-        self._counters = getattr(self.driver, "counters", None)
-        self.observation = self._sense(np.zeros(6), SafetyResult(np.zeros(robot.n)))
+        self._pending: list[Event] = []  # events since the last tick's hooks ran
+        self._stop_reason: str | None = None
+        self._errors_seen = 0
+        self.gate = CommandGate(self.driver, round(cfg.loop_hz / cfg.poll_hz), self.event)
+        self.task = TaskMonitor.from_args(self.world, cfg.extra)  # grasping, task status and metrics
+        self.task_tick: TaskTick = self.task.start(self.sim, self.sink, self.event)
+        self.kinematics = self._kinematics()
+        self.observation = self._observe(SafetyResult(np.zeros(robot.n)))
+        self.lights = StatusLights(lights, robot.joint_names, robot.lower, robot.upper, cfg.loop_dt_s,
+                                   self.observation.gripper_opening_m)
         self.driver.connect()
         self._connected = True
-        self.task = TaskMonitor.from_args(self.world, cfg.extra)  # grasping, task status and metrics (issue 5)
-        self.hooks.insert(0, self.task)
+        info = SessionInfo(cfg, tuple(robot.joint_names), robot.lower, robot.upper, robot.home, self.home_pose,
+                           self.driver.name, self.driver.stale_after_s, self.world.name, self.world.camera_target(),
+                           self.observation, self.time_s, self.sim, self.sink, self._console_access())
         for hook in self.hooks:
-            hook.on_start(self)
+            hook.on_start(info)
+            self._started.append(hook)
+        self.task.log_shapes()  # after the hooks set the recording up (layout, live viewer)
 
-    # -- stages -------------------------------------------------------------------------------------------
-    def _poll(self) -> OperatorCommand:
-        """Newest valid command, or the stop command when the driver has none, raised, or went stale."""
-        if self._tick % self._poll_every == 0:
-            try:
-                cmd = self.driver.poll(self.time_s, self.observation)
-            except HmmError as exc:  # includes CommandError: an invalid command was rejected
-                self.metrics.rejected_commands += 1
-                self.event("rejected_command", str(exc), "warn")
-                cmd = None
-                self._last_cmd = None
-            except Exception as exc:  # a faulty driver must never stop the loop; it is counted and logged
-                self.metrics.driver_errors += 1
-                self.event("driver_error", f"{type(exc).__name__}: {exc}", "error")
-                cmd = None
-                self._last_cmd = None
-            if cmd is None:
-                self.metrics.missing_commands += 1
-            elif not isinstance(cmd, OperatorCommand):
-                self.metrics.rejected_commands += 1
-                self.event("rejected_command", f"driver returned {type(cmd).__name__}, not OperatorCommand", "warn")
-                self._last_cmd = None
-            else:
-                self._last_cmd = cmd
-                self._input_latency_s = self.time_s - cmd.timestamp_s  # [s] input read -> command used
-        cmd = self._last_cmd
-        if cmd is None or self.time_s - cmd.timestamp_s > self.driver.stale_after_s:
-            return stop_command(self.time_s)
-        return cmd
+    def _console_access(self) -> ConsoleAccess:
+        attach = self.device.attach_surface if isinstance(self.device, ConsoleAttachable) else None
+        return ConsoleAccess(tuple(self.device.console_keys), self._console_keys, attach)
 
-    def _resolve(self, cmd: OperatorCommand, q: np.ndarray, rotation: np.ndarray,
-                 jac: np.ndarray) -> tuple[SafetyResult, int, np.ndarray]:
-        """Joint velocities for ``cmd``; returns (safety result, candidate, commanded world twist (6,))."""
-        robot, dt = self.robot, self.cfg.loop_dt_s
-        zero_twist = np.zeros(6)
-        if not cmd.enable:
-            return self.safety.filter(np.zeros(robot.n), q, dt, jac), -1, zero_twist
-        if cmd.mode is Mode.TWIST:
-            dx = cmd.physical_twist(self.cfg.max_linear_mps, self.cfg.max_angular_radps)
-            if cmd.frame is Frame.TOOL:  # tool-frame twist -> world axes
-                dx = np.concatenate([rotation @ dx[:3], rotation @ dx[3:]])
-            problem = ResolverInput(jac, dx, q, robot.lower, robot.upper, robot.velocity_limit, dt)
-            result, candidate = self.safety.resolve(self.resolver, problem)
-            return result, candidate, dx
-        if cmd.mode is Mode.JOINT_JOG:
-            qd = self._per_joint(cmd.jog, "jog") * robot.velocity_limit * cmd.speed_scale
-        else:
-            qd = POSITION_GAIN * (self._per_joint(cmd.joint_targets, "joint_targets") - q)
-            qd = np.clip(qd, -robot.velocity_limit * cmd.speed_scale, robot.velocity_limit * cmd.speed_scale)
-        return self.safety.filter(qd, q, dt, jac), -1, zero_twist
+    def _console_keys(self, pressed: frozenset[str]) -> None:
+        try:
+            self.device.on_console_keys(pressed)
+        except Exception as exc:  # a faulty driver never stops the loop
+            self.gate.fault(exc)
 
-    def _per_joint(self, values: tuple[float, ...] | None, what: str) -> np.ndarray:
-        arr = np.asarray(values, dtype=float)
-        if arr.shape != (self.robot.n,):
-            raise _BadCommand(f"{what} has {arr.size} values; this arm has {self.robot.n} joints")
-        return arr
-
-    def _sense(self, commanded: np.ndarray, safety: SafetyResult) -> Observation:
+    # -- sensing ------------------------------------------------------------------------------------------
+    def _kinematics(self) -> KinematicState:
         js = self.sim.joint_state()
         pose, jac = self.robot.pose_and_jacobian(js.q)  # the arm as the operator sees it (simulator truth)
-        self._achieved = jac @ js.qd
-        self._joint_state, self._pose = js, pose
-        # the resolver sees the encoders where the actuator backend has them
-        self._q_resolver = js.q if self._measured_q is None else self._measured_q()
-        self._jacobian = jac if self._measured_q is None else self.robot.jacobian(self._q_resolver)
-        contact = bool(self.sim.arm_contacts(self.ignore_contacts))
-        return Observation(time_s=self.time_s, q=js.q, qd=js.qd, tool_position=pose.position,
-                           tool_rotation=pose.rotation, gripper_opening_m=js.finger_travel_m,
+        measured = self.actuator.measured_q()  # the resolver sees the encoders where the backend has them
+        q_meas, jac_meas = (js.q, jac) if measured is None else (measured, self.robot.jacobian(measured))
+        return KinematicState(js.q, js.qd, q_meas, pose, jac_meas, jac @ js.qd, js.finger_travel_m)
+
+    def _observe(self, safety: SafetyResult) -> Observation:
+        kin, pose = self.kinematics, self.kinematics.pose
+        contact = bool(self.sim.arm_contacts(self.task_tick.ignore))
+        return Observation(time_s=self.time_s, q=kin.q_true, qd=kin.qd_true, tool_position=pose.position,
+                           tool_rotation=pose.rotation, gripper_opening_m=kin.finger_travel_m,
                            limiter=safety.limiter, severity=safety.severity, in_contact=contact)
 
     # -- one tick -----------------------------------------------------------------------------------------
     def tick(self) -> Observation:
         """Run one control tick and return the new observation."""
-        timer, sim = self.timer, self.sim
+        timer, sim, cfg = self.timer, self.sim, self.cfg
         timer.start_tick()
         with timer.section("poll"):
-            cmd = self._poll()
+            cmd = self.gate.command(self._tick, self.time_s, self.observation)
         with timer.section("resolve"):
-            obs = self.observation
+            kin = self.kinematics
             try:
-                result, candidate, dx = self._resolve(cmd, self._q_resolver, obs.tool_rotation, self._jacobian)
-            except _BadCommand as exc:
-                self.metrics.rejected_commands += 1
-                self.event("rejected_command", str(exc), "warn")
+                result, candidate, dx = resolve(cmd, kin.q_measured, self.observation.tool_rotation, kin.jacobian,
+                                                self.robot, self.resolver, self.safety, cfg)
+            except CommandError as exc:  # a command that does not fit this arm
+                self.gate.reject(str(exc))
                 cmd = stop_command(self.time_s)
                 result, candidate, dx = SafetyResult(np.zeros(self.robot.n)), -1, np.zeros(6)
             if result.event:
@@ -191,64 +173,72 @@ class Session:
             target = None if cmd.mode is not Mode.JOINT_POSITION or not cmd.enable else np.array(cmd.joint_targets)
             self.actuator.command(JointCommand(result.qd, target, GRIPPER_SPEED[cmd.gripper]))
         with timer.section("physics"):
-            for _ in range(self.cfg.steps_per_tick):
+            for _ in range(cfg.steps_per_tick):
                 self.world.before_step(sim)
                 self.actuator.before_step(sim)
                 sim.step()
         self._tick += 1
-        self.time_s = self._tick * self.cfg.loop_dt_s
+        self.time_s = self._tick * cfg.loop_dt_s
         with timer.section("sense"):
-            self.observation = self._sense(dx, result)
+            kin = self.kinematics = self._kinematics()
             for kind, text in self.actuator.drain_events():
                 self.event(kind, text, "warn")
+            self.task_tick = self.task.update(self.time_s, cmd.gripper, kin.pose.position)
+            self.observation = self._observe(result)
+        # the valve (actuator) command of this tick was issued at the tick's start, time_s - loop_dt_s
+        latency = self.time_s - cfg.loop_dt_s - cmd.timestamp_s
         with timer.section("hooks"):
-            record = TickRecord(self.time_s, cmd, dx, result, candidate, self.observation)
+            health = self.driver.health
+            events, self._pending = tuple(self._pending), []
+            ctx = TickContext(self.time_s, self._tick - 1, cfg.loop_dt_s, cmd, dx, result, candidate,
+                              self.observation, kin, events, self.task_tick.status, latency, health,
+                              self._feedback(cmd, result, health, events), self.sink, self.request_stop)
             for hook in self.hooks:
-                hook.after_tick(self, record)
+                hook.after_tick(ctx)
         with timer.section("record"):
-            self.metrics.add_tick(dx, self._achieved, self._joint_state.qd, result.limiter)
-            if self.recorder is not None:
-                self._record(cmd, dx, result, candidate)
+            self.metrics.add_tick(dx, kin.achieved_twist, kin.qd_true, result.limiter)
+            self.metrics.add_latency(latency, cmd.enable)
+            if self._recording:
+                self._record(ctx)
         timer.end_tick()
         return self.observation
 
-    def _record(self, cmd: OperatorCommand, dx: np.ndarray, result: SafetyResult, candidate: int) -> None:
-        js, pose = self._joint_state, self._pose
-        values = {
-            "/telemetry/joints/q": js.q,
-            "/telemetry/joints/qd": js.qd,
-            "/telemetry/joints/qd_command": result.qd,
-            "/telemetry/tool/pose": np.concatenate([pose.position, pose.quaternion_xyzw()]),
-            "/telemetry/tool/twist": self._achieved,
-            "/telemetry/command/twist": dx,
-            "/telemetry/command/enable": np.array([float(cmd.enable)]),
-            "/telemetry/resolver/locked_joint": np.array([float(candidate)]),
-            "/telemetry/resolver/locked_joints": np.array([result.info.get(f"locked_{k}", -1.0)
-                                                           for k in range(self._n_locked)]),
-            "/telemetry/resolver/sigma_min": np.array([result.sigma_min]),
-            "/telemetry/resolver/manipulability": np.array([result.manipulability]),
-            "/telemetry/resolver/limiter": np.array([float(LIMITERS.index(result.limiter))
-                                                     if result.limiter in LIMITERS else -1.0]),
-        }
+    def _feedback(self, cmd: OperatorCommand, result: SafetyResult, health: Health,
+                  events: tuple[Event, ...]) -> Feedback:
+        """Step the status lights and send the driver this tick's feedback (a failing driver is counted)."""
+        obs, robot = self.observation, self.robot
+        driver_error = self.gate.driver_errors > self._errors_seen
+        self._errors_seen = self.gate.driver_errors
+        estop = bool(self.driver.estopped)
+        inputs = self.lights.inputs(self.time_s, health, estop, driver_error, cmd, result, obs, events,
+                                    self.actuator.valves())
+        self.lights.update(self.time_s, health, inputs, self.sink)
+        severity = result.severity if 0.0 <= result.severity <= 1.0 else 1.0
+        distance = tuple(np.minimum(obs.q - robot.lower, robot.upper - obs.q).tolist())  # [rad] to the nearer limit
+        feedback = Feedback(self.time_s, self.lights.state("interface"), self.lights.state("manipulator"),
+                            result.limiter, severity, distance, obs.in_contact, cmd.gripper,
+                            self.task_tick.held is not None, estop, self.lights.fault)
+        try:
+            self.driver.send_feedback(feedback)
+        except Exception as exc:  # a faulty driver never stops the loop
+            self.gate.fault(exc)
+        return feedback
+
+    def _record(self, ctx: TickContext) -> None:
+        """The tick's telemetry row: the loop's schema, the actuator's, the driver's inputs and counters."""
+        name = self.driver.name
+        values = loop_scalars(ctx.kinematics, ctx.command, ctx.twist, ctx.safety, ctx.candidate, self._n_locked)
         for key, value in self.actuator.telemetry().items():
             values[f"/telemetry/{key}"] = value
-        for hook in self.hooks:
-            values.update(hook.scalars())
-        if self._raw_state is not None:
-            for key, value in self._raw_state().items():
-                values[f"/input/{self.driver.name}/{key}"] = np.array([float(value)])
-        values["/telemetry/latency/input_to_command_s"] = np.array([self._input_latency_s])
-        # the valve (actuator) command of this tick was issued at the tick's start, time_s - loop_dt_s
-        values["/telemetry/latency/input_to_valve_s"] = np.array([self.time_s - self.cfg.loop_dt_s - cmd.timestamp_s])
-        if self._counters is not None:
-            for key, count in self._counters().items():
-                values[f"/telemetry/driver/{self.driver.name}/{key}"] = np.array([float(count)])
-        fingers = np.full(self.recorder.n_fingers, js.finger_travel_m)
-        self.recorder.tick(self.time_s, np.concatenate([js.q, fingers]), values)
+        values.update(prefixed(f"/input/{name}", self.driver.raw_state()))
+        values.update(latency_scalars(self.gate.input_latency_s, ctx.latency_s))
+        values.update(prefixed(f"/telemetry/driver/{name}", self.driver.counters()))
+        self.sink.scalars(values)
+        self.sink.end_tick(self.time_s, ctx.kinematics.q_true, ctx.kinematics.finger_travel_m)
 
     # -- session ------------------------------------------------------------------------------------------
     def set_resolver(self, name: str) -> None:
-        """Switch the redundancy resolver live (the next tick uses it)."""
+        """Switch the redundancy resolver live (the next tick uses it); an unknown name keeps the current one."""
         self.resolver = make_resolver(name)
 
     def teleport(self, q: np.ndarray) -> Observation:
@@ -256,17 +246,40 @@ class Session:
         self.sim.reset_arm(self.robot.validate_q(q, "teleport target"), self.sim.joint_state().finger_travel_m)
         self.actuator.attach(self.sim)
         self.resolver.reset()
-        self.observation = self._sense(np.zeros(6), SafetyResult(np.zeros(self.robot.n)))
+        self.kinematics = self._kinematics()
+        self.observation = self._observe(SafetyResult(np.zeros(self.robot.n)))
         return self.observation
 
     def event(self, kind: str, text: str, level: str = "info") -> None:
-        """Record an event at the current loop time (and keep it for the metrics)."""
+        """Record an event at the current loop time (kept for the metrics and the next tick's hooks)."""
         self.metrics.events.append({"time_s": round(self.time_s, 6), "kind": kind, "text": text})
-        if self.recorder is not None:
-            self.recorder.event(self.time_s, kind, text, level)
+        self._pending.append(Event(self.time_s, kind, text, level))
+        self.sink.event(self.time_s, kind, text, level)
+
+    def request_stop(self, reason: str) -> None:
+        """End the session after the current tick (hooks call this through their TickContext)."""
+        if self._stop_reason is None:
+            self._stop_reason = reason
+            self.event("stop", reason)
+
+    def summary(self, wall_time_s: float = 0.0, end_reason: str = "") -> dict[str, Any]:
+        """The metrics dictionary (``--metrics-out``) as of now."""
+        parts: list[dict[str, Any]] = [self.task.metrics(), self.lights.metrics()]
+        counters = self.driver.counters()
+        if counters:
+            parts.append({"driver_counters": dict(counters)})
+        if self.link is not None:
+            parts.append(self.link.metrics())
+        parts += [hook.metrics() for hook in self.hooks]
+        gate = self.gate
+        counts = {"rejected_commands": gate.rejected_commands, "missing_commands": gate.missing_commands,
+                  "driver_errors": gate.driver_errors}
+        return self.metrics.summary(self.time_s, self.timer, self.observation.q, counts, wall_time_s, end_reason,
+                                    parts)
 
     def run(self) -> dict[str, Any]:
-        """Tick until the duration passes or the driver finishes (Ctrl-C ends cleanly); returns the metrics."""
+        """Tick until the duration passes, the world's task succeeds (headless), the driver finishes or a hook
+        asks to stop (Ctrl-C ends cleanly too); returns the metrics."""
         cfg = self.cfg
         n_ticks = None if cfg.duration_s is None else round(cfg.duration_s * cfg.loop_hz)
         bar = ProgressBar(cfg.duration_s) if cfg.progress and cfg.headless and cfg.duration_s else None
@@ -275,10 +288,13 @@ class Session:
         try:
             while n_ticks is None or self._tick < n_ticks:
                 self.tick()
-                if cfg.headless and self.task.success:  # the world's own success detection ends the run (issue 5)
+                if self._stop_reason is not None:
+                    reason = "interrupted"
+                    break
+                if cfg.headless and self.task_tick.success:  # the world's own success detection ends the run
                     reason = "success"
                     break
-                if getattr(self.driver, "finished", False):
+                if self.driver.finished:
                     reason = "driver_finished"
                     break
                 if not cfg.headless:
@@ -293,27 +309,28 @@ class Session:
             reason = "interrupted"
         if bar is not None:
             bar.close()
-        return self.metrics.summary(self, time.perf_counter() - wall0, reason)
+        return self.summary(time.perf_counter() - wall0, reason)
 
     def close(self) -> None:
-        """Disconnect the driver, finish the recording, close the physics client (idempotent)."""
-        for hook in getattr(self, "hooks", []):
-            hook.on_close(self)
-        self.hooks = []
-        if getattr(self, "_connected", False):
-            self.driver.disconnect()
-            self._connected = False
-        if getattr(self, "recorder", None) is not None:
-            self.recorder.close()
-            self.recorder = None
-        self.sim.close()
+        """Close the hooks, disconnect the driver, finish the recording, close the physics client (idempotent)."""
+        started, self._started = self._started, []
+        try:
+            for hook in started:
+                hook.on_close()
+        finally:
+            try:
+                if self._connected:
+                    self._connected = False
+                    self.driver.disconnect()
+            finally:
+                if self.task is not None:
+                    self.task.close()
+                sink, self.sink = self.sink, NullSink()
+                sink.close()
+                self.sim.close()
 
     def __enter__(self) -> Session:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-class _BadCommand(HmmError):
-    """A command whose shape does not fit this arm (checked by the loop, which knows the arm)."""

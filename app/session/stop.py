@@ -2,8 +2,8 @@
 and the recording's footer are written as after a normal end (``end_reason`` "interrupted").
 
 :func:`install` replaces both handlers; the first signal only raises a flag that :class:`StopHook`
-turns into ``KeyboardInterrupt`` (which ``Session.run`` treats as the end) right after the tick, so no
-tick is cut in half. A second signal raises at once, for a loop that is stuck. SIGKILL cannot be caught:
+turns into ``request_stop`` right after the tick, so no tick is cut in half. A second signal raises
+``KeyboardInterrupt`` at once (``Session.run`` ends on it too), for a loop that is stuck. SIGKILL cannot be caught:
 ``python main.py repair FILE`` makes such a recording whole (see app/recording/repair.py).
 """
 
@@ -11,12 +11,9 @@ from __future__ import annotations
 
 import signal
 from types import FrameType
-from typing import TYPE_CHECKING
 
-from app.session.hooks import SessionHook, TickRecord
-
-if TYPE_CHECKING:
-    from app.session.loop import Session
+from app.session.context import SessionInfo, TickContext
+from app.session.hooks import SessionHook
 
 
 class StopHook(SessionHook):
@@ -26,15 +23,14 @@ class StopHook(SessionHook):
         self.requested: str | None = None  # name of the signal that asked to stop
         self.running = False
 
-    def on_start(self, session: Session) -> None:
+    def on_start(self, info: SessionInfo) -> None:
         self.running = True
 
-    def after_tick(self, session: Session, tick: TickRecord) -> None:
+    def after_tick(self, ctx: TickContext) -> None:
         if self.requested is not None:
-            session.event("stop", f"{self.requested} received: ending the session cleanly")
-            raise KeyboardInterrupt(self.requested)
+            ctx.request_stop(f"{self.requested} received: ending the session cleanly")
 
-    def on_close(self, session: Session) -> None:
+    def on_close(self) -> None:
         self.running = False
 
     def metrics(self) -> dict[str, object]:

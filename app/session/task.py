@@ -1,7 +1,7 @@
-"""Task scoring for every world: a session hook that runs the gripper, polls the world's status, counts contacts
+"""Task scoring for every world: a loop stage that runs the gripper, polls the world's status, counts contacts
 and records world bodies. Its metrics are merged into ``--metrics-out`` (README "Task metrics").
 
-Per control tick (after the physics steps and sensing) it reads the arm's contact points once and
+Per control tick (after the physics steps, inside sensing) it reads the arm's contact points once and
 1. updates the :class:`~app.session.grasp.GraspManager` with the tick's gripper request (grasp/release/drop events);
 2. asks the world for its :class:`~worlds.base.TaskStatus` (success, progress, per-world details);
 3. counts collisions: a contact between an arm link and a world body (or the floor) that begins this tick,
@@ -10,22 +10,29 @@ Per control tick (after the physics steps and sensing) it reads the arm's contac
 4. keeps the peak contact force: the largest summed normal force of one contact pair between the arm, or the
    object it holds, and the environment (non-graspable world bodies and the floor);
 5. records the world's moving bodies' poses (``/world/<body>``) and the task status (``/telemetry/task/*``).
+
+It returns a :class:`TaskTick` in the same tick: the status and the bodies whose contact with the arm is not
+"contact" (the held object), which the sensing stage uses for ``Observation.in_contact``; the loop ends a
+headless run itself once ``success`` turns True.
 """
 
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pybullet
 
+from app.core.command import Gripper
+from app.robot.physics import Sim
 from app.session.grasp import TOUCH_M, GraspConfig, GraspManager
-from app.session.hooks import SessionHook, TickRecord
+from app.session.telemetry import TelemetrySink
 from worlds.base import TaskStatus, World, WorldBody
 
-if TYPE_CHECKING:
-    from app.session.loop import Session
+EventSink = Callable[[str, str, str], None]  # (kind, text, level)
 
 
 class TaskMetrics:
@@ -57,8 +64,20 @@ class TaskMetrics:
                          "details_at_success": self.details_at_success}}
 
 
-class TaskMonitor(SessionHook):
-    """The loop's task hook (module docstring). ``success`` turns True the first tick the world reports it."""
+@dataclass(frozen=True)
+class TaskTick:
+    """The task stage's result for one tick: the world's status, whether it has succeeded (latched: True from
+    the first tick the world reports success), the held object (None) and the body ids whose contact with the
+    arm does not count as contact."""
+
+    status: TaskStatus
+    success: bool
+    held: WorldBody | None
+    ignore: frozenset[int]
+
+
+class TaskMonitor:
+    """The loop's task stage (module docstring). ``success`` turns True the first tick the world reports it."""
 
     def __init__(self, world: World, grasp: GraspConfig | None = None) -> None:
         self.world = world
@@ -66,13 +85,15 @@ class TaskMonitor(SessionHook):
         self.totals = TaskMetrics()
         self.status = TaskStatus()
         self.success = False
+        self.grasp: GraspManager | None = None
 
     @classmethod
     def from_args(cls, world: World, args: argparse.Namespace | None) -> TaskMonitor:
         return cls(world, GraspConfig.from_args(args))
 
-    def on_start(self, session: Session) -> None:
-        sim = self.sim = session.sim
+    def start(self, sim: Sim, sink: TelemetrySink, event: EventSink) -> TaskTick:
+        """Bind to the built world (after ``reset``); returns the status before the first tick."""
+        self.sim, self.sink, self.event = sim, sink, event
         self.bodies: list[WorldBody] = self.world.bodies()
         self.grasp = GraspManager(sim, self.bodies, self.grasp_config)
         self.names = {(b.body_id, b.link_index): b for b in self.bodies}
@@ -83,7 +104,15 @@ class TaskMonitor(SessionHook):
         self._touching: set[tuple[int, int, int]] = set()
         self._moving = [b for b in self.bodies if not b.static]
         self.status = self.world.status(sim)
-        self._logged_shapes = False  # logged at the first tick, after the review hook set the recording up
+        return TaskTick(self.status, self.success, None, frozenset())
+
+    def log_shapes(self) -> None:
+        """Log every body's shapes, and the static bodies' poses, once (after the hooks set the recording up)."""
+        for b in self.bodies:
+            self.sink.static_shapes(f"/world/{b.name}", b.shapes)
+            if b.static:
+                p, q = self._pose(b)
+                self.sink.body_pose(f"/world/{b.name}", None, p, q)
 
     def _pose(self, b: WorldBody) -> tuple[tuple, tuple]:
         c = self.sim.client
@@ -98,46 +127,35 @@ class TaskMonitor(SessionHook):
             return b.name
         return "floor" if body == self.sim.floor_id else self.body_names.get(body, f"body {body}")
 
-    def after_tick(self, session: Session, tick: TickRecord) -> None:
+    def update(self, time_s: float, gripper: Gripper, tool_position: np.ndarray) -> TaskTick:
+        """One tick after the physics steps: the gripper request acted on, the tool position [m] (3,)."""
         sim, m = self.sim, self.totals
         points = sim.arm_contact_points()
-        for e in self.grasp.update(tick.command.gripper, points):
-            session.event(e.kind, e.text)
+        for e in self.grasp.update(gripper, points):
+            self.event(e.kind, e.text, "info")
             if e.kind == "grasp":
                 m.grasps += 1
-                m.time_to_grasp_s = tick.time_s if m.time_to_grasp_s is None else m.time_to_grasp_s
+                m.time_to_grasp_s = time_s if m.time_to_grasp_s is None else m.time_to_grasp_s
             elif e.kind == "release":
                 m.releases += 1
             else:
                 m.drops += 1
         held = self.grasp.held
-        session.ignore_contacts.clear()
-        if held is not None:
-            session.ignore_contacts.add(held.body_id)
-        self._collisions(session, points, held)
-        m.add_tool(tick.observation.tool_position)
+        self._collisions(points, held)
+        m.add_tool(tool_position)
         self.status = self.world.status(sim)
         if self.status.success and not self.success:
             self.success = True
-            m.completion_time_s = tick.time_s
+            m.completion_time_s = time_s
             m.details_at_success = {k: float(v) for k, v in self.status.details.items()}
-            session.event("task", f"{self.world.name} succeeded at {tick.time_s:.2f} s")
-        if session.recorder is not None:
-            if not self._logged_shapes:
-                self._log_shapes(session)
-            for b in self._moving:
-                p, q = self._pose(b)
-                session.recorder.body_pose(f"/world/{b.name}", tick.time_s, p, q)
+            self.event("task", f"{self.world.name} succeeded at {time_s:.2f} s", "info")
+        for b in self._moving:
+            p, q = self._pose(b)
+            self.sink.body_pose(f"/world/{b.name}", time_s, p, q)
+        self.sink.scalars(self.scalars())
+        return TaskTick(self.status, self.success, held, frozenset() if held is None else frozenset({held.body_id}))
 
-    def _log_shapes(self, session: Session) -> None:
-        for b in self.bodies:
-            session.recorder.static_shapes(f"/world/{b.name}", b.shapes)
-            if b.static:
-                p, q = self._pose(b)
-                session.recorder.body_pose(f"/world/{b.name}", None, p, q)
-        self._logged_shapes = True
-
-    def _collisions(self, session: Session, points: list[tuple], held: WorldBody | None) -> None:
+    def _collisions(self, points: list[tuple], held: WorldBody | None) -> None:
         forces: dict[tuple[int, int, int], float] = {}
         held_key = None if held is None else (held.body_id, held.link_index)
         for p in points:
@@ -150,8 +168,8 @@ class TaskMonitor(SessionHook):
             forces[key] = forces.get(key, 0.0) + p[9]
         for key in forces.keys() - self._touching:
             self.totals.collisions += 1
-            session.event("collision", f"{self.link_names.get(key[0], key[0])} touched {self._name(key[1], key[2])}",
-                          "warn")
+            self.event("collision", f"{self.link_names.get(key[0], key[0])} touched {self._name(key[1], key[2])}",
+                       "warn")
         self._touching = set(forces)
         if held is not None:  # what the held object presses on: the environment, not the chain it hangs from
             for p in pybullet.getContactPoints(bodyA=held.body_id, linkIndexA=held.link_index,
@@ -163,16 +181,18 @@ class TaskMonitor(SessionHook):
             self.totals.peak_contact_force_n = max(self.totals.peak_contact_force_n, max(forces.values()))
 
     def scalars(self) -> dict[str, np.ndarray]:
+        """The task status as per-tick telemetry (``/telemetry/task/*``)."""
         out = {"/telemetry/task/progress": np.array([self.status.progress]),
                "/telemetry/task/success": np.array([float(self.status.success)]),
-               "/telemetry/task/held": np.array([float(self.grasp.held is not None)])}
+               "/telemetry/task/held": np.array([float(self.grasp is not None and self.grasp.held is not None)])}
         for key, value in self.status.details.items():
             out[f"/telemetry/task/{key}"] = np.array([float(value)])
         return out
 
-    def on_close(self, session: Session) -> None:
-        if hasattr(self, "grasp"):
-            self.grasp.reset()  # takes any payload off the arm's dynamic model
+    def close(self) -> None:
+        """Take any payload off the arm's dynamic model (the session closes)."""
+        if self.grasp is not None:
+            self.grasp.reset()
 
     def metrics(self) -> dict[str, object]:
         return self.totals.summary(self.status)

@@ -14,7 +14,6 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,10 +22,10 @@ from app.core.observation import Observation
 from app.operator.cameras.mirror import RENDERERS, SceneDescription, describe, snapshot
 from app.operator.cameras.render import RenderedFrame, Renderer, RenderRequest, make_renderer
 from app.operator.cameras.rig import CAMERAS, AltAzMount, CameraView, FixedMount, Mount, RigGeometry
-from app.session.hooks import SessionHook, TickRecord
-
-if TYPE_CHECKING:
-    from app.session.loop import Session
+from app.robot.physics import Sim
+from app.robot.robot_model import Pose
+from app.session.context import SessionInfo, TickContext
+from app.session.hooks import SessionHook
 
 
 @dataclass(frozen=True)
@@ -65,9 +64,9 @@ class CameraSettings:
             raise ConfigError(f"--camera-quality must lie in 1..100, got {self.jpeg_quality}")
 
 
-def rig_geometry(session: Session) -> RigGeometry:
-    """Camera placement for this session's arm and world (see :class:`RigGeometry`)."""
-    sim, home = session.sim, session.home_pose
+def rig_geometry(sim: Sim, home: Pose, target: np.ndarray | None) -> RigGeometry:
+    """Camera placement for the arm in ``sim``, its tool's ``home`` pose and the world's camera ``target`` [m]
+    (None: below and ahead of the tool's home position) (see :class:`RigGeometry`)."""
     c = sim.client
     base = np.array(c.getLinkState(sim.arm_id, sim.joint_ids[0], computeForwardKinematics=1)[4])
     last = c.getLinkState(sim.arm_id, sim.joint_ids[-1], computeForwardKinematics=1)
@@ -80,7 +79,6 @@ def rig_geometry(session: Session) -> RigGeometry:
     axes = np.vstack([np.eye(3), -np.eye(3)])  # candidate tool-frame up axes
     axes = axes[np.abs(axes @ forward) < 0.5]
     up = axes[np.argmax(axes @ (home.rotation.T @ np.array([0.0, 0.0, 1.0])))]
-    target = getattr(session.world, "camera_target", None)
     if target is None:
         fwd = (home.position - base) * np.array([1.0, 1.0, 0.0])
         fwd = fwd / np.linalg.norm(fwd) if np.linalg.norm(fwd) > 1e-6 else np.array([0.0, 1.0, 0.0])
@@ -118,14 +116,14 @@ class CameraHook(SessionHook):
         self._latency: list[float] = []
         self._render_s: list[float] = []
 
-    def on_start(self, session: Session) -> None:
+    def on_start(self, info: SessionInfo) -> None:
         s = self.settings
-        self._session = session
-        self.headless = session.cfg.headless
-        self.geometry = rig_geometry(session)
+        self._sim, self._sink, self._dt_s = info.sim, info.sink, info.cfg.loop_dt_s
+        self.headless = info.cfg.headless
+        self.geometry = rig_geometry(info.sim, info.home_pose, info.camera_target)
         self.mounts: dict[str, Mount] = {n: CAMERAS[n].mount(self.geometry) for n in s.names}
         self._steered = [m for m in self.mounts.values() if isinstance(m, AltAzMount)]
-        self._scene: SceneDescription = describe(session.sim.client, session.sim.floor_id)
+        self._scene: SceneDescription = describe(info.sim.client, info.sim.floor_id)
         groups = [(n,) for n in s.names] if s.render_in == "process" else [s.names]
         try:
             factory = self._factory or (lambda: make_renderer(s.render_in, s.renderer, s.jpeg_quality,
@@ -145,15 +143,13 @@ class CameraHook(SessionHook):
         self._arrived: list[RenderedFrame] = []  # arrived, waiting for their delay
         self._shown_s = -np.inf  # capture time [s] of the newest frame shown
         self._captured: deque[float] = deque()  # capture times [s] not yet shown (headless)
-        self._now_s = session.time_s
-        self._move(session.observation, 0.0)
-        rec = session.recorder
-        if rec is not None:
-            for name, view in self.views.items():
-                rec.pinhole(f"/cameras/{name}/image", view.width, view.height, view.focal_px)
-                if isinstance(self.mounts[name], FixedMount):
-                    rec.pose(f"/cameras/{name}", None, view.eye, view.rotation)
-        self._capture(session, session.time_s)
+        self._now_s = info.time_s
+        self._move(info.observation, 0.0)
+        for name, view in self.views.items():
+            self._sink.pinhole(f"/cameras/{name}/image", view.width, view.height, view.focal_px)
+            if isinstance(self.mounts[name], FixedMount):
+                self._sink.pose(f"/cameras/{name}", None, view.eye, view.rotation)
+        self._capture(info.time_s)
 
     def _move(self, obs: Observation, dt_s: float) -> None:
         """Place every camera for ``obs`` after ``dt_s`` [s] of mount motion (``views``)."""
@@ -168,10 +164,10 @@ class CameraHook(SessionHook):
         for mount in self._steered:
             mount.update(obs.tool_position, obs.tool_rotation, dt_s)
 
-    def _capture(self, session: Session, time_s: float) -> None:
-        client = session.sim.client
+    def _capture(self, time_s: float) -> None:
+        client = self._sim.client
         if client.getNumBodies() != self._scene.num_bodies:  # the world added bodies: mirror them too
-            self._scene = describe(client, session.sim.floor_id)
+            self._scene = describe(client, self._sim.floor_id)
             for channel in self.channels:
                 channel.renderer.rebuild(self._scene)
         self._next_s = time_s + 1.0 / self.settings.rate_hz
@@ -181,24 +177,22 @@ class CameraHook(SessionHook):
                 if not self.headless:
                     self.dropped += 1
                     continue
-                self._receive(session, [channel.renderer.wait()])
+                self._receive([channel.renderer.wait()])
             views = tuple(self.views[n] for n in channel.names)
             channel.renderer.submit(RenderRequest(channel.frame, time_s, poses, views))
             channel.frame += 1
         if self.headless:
             self._captured.append(time_s)
-        if session.recorder is not None:
-            for name, view in self.views.items():
-                if not isinstance(self.mounts[name], FixedMount):
-                    session.recorder.pose(f"/cameras/{name}", time_s, view.eye, view.rotation)
+        for name, view in self.views.items():
+            if not isinstance(self.mounts[name], FixedMount):
+                self._sink.pose(f"/cameras/{name}", time_s, view.eye, view.rotation)
 
-    def _receive(self, session: Session, frames: list[RenderedFrame]) -> None:
+    def _receive(self, frames: list[RenderedFrame]) -> None:
         for frame in frames:
             self._render_s.append(frame.render_s)
             for name, jpeg in frame.images.items():
                 self.frames[name] += 1
-                if session.recorder is not None:
-                    session.recorder.image(f"/cameras/{name}/image", frame.time_s, jpeg)
+                self._sink.image(f"/cameras/{name}/image", frame.time_s, jpeg)
             self._arrived.append(frame)
 
     def _deliver(self, now_s: float) -> None:
@@ -217,17 +211,19 @@ class CameraHook(SessionHook):
             self._shown_s = self._captured.popleft()
             self._latency.append(delay)
 
-    def after_tick(self, session: Session, tick: TickRecord) -> None:
-        self._steer(tick.observation, session.cfg.loop_dt_s)
-        if tick.time_s >= self._next_s - 1e-9:
-            self._move(tick.observation, 0.0)  # the views are placed only when they are captured
-            self._capture(session, tick.time_s)
+    def after_tick(self, ctx: TickContext) -> None:
+        self._steer(ctx.observation, ctx.dt_s)
+        if ctx.time_s >= self._next_s - 1e-9:
+            self._move(ctx.observation, 0.0)  # the views are placed only when they are captured
+            self._capture(ctx.time_s)
         for channel in self.channels:
-            self._receive(session, channel.renderer.poll())
-        self._deliver(tick.time_s)
-        self._now_s = tick.time_s
+            self._receive(channel.renderer.poll())
+        self._deliver(ctx.time_s)
+        self._now_s = ctx.time_s
+        ctx.sink.scalars(self.scalars())
 
     def scalars(self) -> dict[str, np.ndarray]:
+        """Video latency [s] and the steered mounts' pointing, per tick (``/telemetry/latency/video_s``, ...)."""
         out = {"/telemetry/latency/video_s": np.array([self._now_s - self._shown_s if np.isfinite(self._shown_s)
                                                       else np.nan])}
         for name, mount in self.mounts.items():
@@ -239,7 +235,7 @@ class CameraHook(SessionHook):
         """Wait for every frame still rendering and record it (the session's end, before its metrics)."""
         for channel in self.channels:
             while channel.renderer.in_flight:
-                self._receive(self._session, [channel.renderer.wait()])
+                self._receive([channel.renderer.wait()])
         self._deliver(self._now_s)
 
     def metrics(self) -> dict[str, object]:
@@ -254,7 +250,7 @@ class CameraHook(SessionHook):
             "video_delay_s": s.video_delay_s,
             "video_latency_s": {"mean": float(lat.mean()), "max": float(lat.max())} if lat.size else None}}
 
-    def on_close(self, session: Session) -> None:
+    def on_close(self) -> None:
         try:
             self.drain()  # every captured frame ends up in the recording
         finally:

@@ -12,22 +12,29 @@ the non-finite safety limiter, an e-stop, or an actuator fault event (``overload
 
 Both machines latch their fault state: they leave it only once the condition has cleared *and* the
 output is at rest (dead-man released / valves closed), so a fault is never hidden by motion.
+
+The loop owns :class:`StatusLights` (a stage after sensing): it fills the lights into the driver's
+:class:`~app.core.feedback.Feedback` every tick and records them; the operator console only shows them.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
-from app.core.command import Gripper
-from app.session.hooks import SessionHook, TickRecord
-from drivers.base import HealthState
-
-if TYPE_CHECKING:
-    from app.session.loop import Session
+from app.control.safety import SafetyResult
+from app.core.command import Gripper, OperatorCommand
+from app.core.errors import ConfigError
+from app.core.feedback import LightState
+from app.core.observation import Observation
+from app.session.context import Event
+from app.session.telemetry import TelemetrySink
+from drivers.base import Health, HealthState
 
 FAULT_EVENT_KINDS = frozenset({"overload"})  # actuator events that make the manipulator light red
 VALVE_DEADBAND = 0.01  # |valve signal - 0.5| below this counts as closed (seed F.1.3 convention: 0.5 closed)
@@ -135,82 +142,93 @@ class ManipulatorLightMachine(StateMachine):
         return "active" if inputs.valves_active else "rest"
 
 
-class LightsHook(SessionHook):
-    """Feeds both machines every tick and records them (see README "Status lights").
+@dataclass(frozen=True)
+class LightsConfig:
+    """Light thresholds: how far [rad] a joint may pass its limit before it is an error, and how long [s] an
+    actuator fault event keeps the manipulator light red."""
+
+    limit_tolerance_rad: float = 0.02
+    fault_hold_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("limit_tolerance_rad", "fault_hold_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ConfigError(f"lights: {name} must be a finite number >= 0, got {value!r}")
+
+
+class StatusLights:
+    """Both machines, fed once per tick by the loop, and their recording (see README "Status lights").
 
     Args:
-        limit_tolerance_rad: how far [rad] a joint may pass its limit before it counts as an error.
-        fault_hold_s: how long [s] an actuator fault event keeps the manipulator light red.
+        config: thresholds; joint_names, lower, upper: the arm's chain and its limits [rad] (n,);
+        dt_s: control tick [s] (time spent per state); opening_m: the gripper opening [m] at the start.
     """
 
-    def __init__(self, limit_tolerance_rad: float = 0.02, fault_hold_s: float = 1.0) -> None:
-        self.limit_tolerance_rad, self.fault_hold_s = limit_tolerance_rad, fault_hold_s
+    def __init__(self, config: LightsConfig, joint_names: Sequence[str], lower: np.ndarray, upper: np.ndarray,
+                 dt_s: float, opening_m: float) -> None:
+        self.config = config
+        self.joint_names, self.lower, self.upper, self.dt_s = tuple(joint_names), lower, upper, dt_s
         self.interface, self.manipulator = InterfaceLightMachine(), ManipulatorLightMachine()
         self.reason = {"interface": "", "manipulator": ""}
         self.time_in: dict[str, dict[str, float]] = {"interface": {}, "manipulator": {}}
         self.transitions = 0
-
-    def on_start(self, session: Session) -> None:
-        self._events_seen = len(session.metrics.events)
-        self._driver_errors = session.metrics.driver_errors
         self._last_fault_s = -np.inf
         self._fault_text = ""
-        self._last_opening = session.observation.gripper_opening_m
+        self._last_opening = opening_m
 
-    def inputs(self, session: Session, tick: TickRecord, health: HealthState) -> LightInputs:
-        """This tick's light inputs, from the driver, the loop's record and the actuator."""
-        events = session.metrics.events
-        if len(events) > self._events_seen:
-            for ev in events[self._events_seen:]:
-                if ev["kind"] in FAULT_EVENT_KINDS:
-                    self._last_fault_s, self._fault_text = tick.time_s, f"{ev['kind']}: {ev['text']}"
-            self._events_seen = len(events)
-        driver_error = session.metrics.driver_errors > self._driver_errors
-        self._driver_errors = session.metrics.driver_errors
-        obs, robot = tick.observation, session.robot
-        tol = self.limit_tolerance_rad
-        ok = (obs.q >= robot.lower - tol) & (obs.q <= robot.upper + tol)  # False for NaN too
+    def inputs(self, time_s: float, health: Health, estop: bool, driver_error: bool, command: OperatorCommand,
+               safety: SafetyResult, obs: Observation, events: Sequence[Event],
+               valves: np.ndarray | None) -> LightInputs:
+        """This tick's light inputs: the driver's health, e-stop and whether it raised; the command acted on,
+        the safety result, the observation, the events since the last tick and the valve signals (None:
+        an actuator without valves, whose joint drives count as valves)."""
+        for ev in events:
+            if ev.kind in FAULT_EVENT_KINDS:
+                self._last_fault_s, self._fault_text = time_s, f"{ev.kind}: {ev.text}"
+        tol = self.config.limit_tolerance_rad
+        ok = (obs.q >= self.lower - tol) & (obs.q <= self.upper + tol)  # False for NaN too
         error = ""
         if not ok.all():
             if not (np.isfinite(obs.q).all() and np.isfinite(obs.qd).all()):
                 error = "non-finite joint state"
             else:
-                error = "outside limits: " + ", ".join(robot.joint_names[i] for i in np.flatnonzero(~ok))
-        elif tick.safety.limiter == "nonfinite":
+                error = "outside limits: " + ", ".join(self.joint_names[i] for i in np.flatnonzero(~ok))
+        elif safety.limiter == "nonfinite":
             error = "resolver gave a non-finite joint velocity"
-        elif tick.time_s - self._last_fault_s <= self.fault_hold_s:
+        elif time_s - self._last_fault_s <= self.config.fault_hold_s:
             error = self._fault_text
-        estop = bool(getattr(session.driver, "estopped", False))
         if estop and not error:
             error = "e-stop"
-        return LightInputs(health=health, estop=estop, driver_error=driver_error, publishing=tick.command.enable,
-                           joint_error=error, valves_active=self._valves_active(session, tick))
+        return LightInputs(health=health.state, estop=estop, driver_error=driver_error, publishing=command.enable,
+                           joint_error=error, valves_active=self._valves_active(command, safety, obs, valves))
 
-    def _valves_active(self, session: Session, tick: TickRecord) -> bool:
-        valves = getattr(session.actuator, "valves", None)
+    def _valves_active(self, command: OperatorCommand, safety: SafetyResult, obs: Observation,
+                       valves: np.ndarray | None) -> bool:
         if valves is not None:
             return bool(np.any(np.abs(np.asarray(valves) - 0.5) > VALVE_DEADBAND))
-        opening = tick.observation.gripper_opening_m
-        gripper_moving = tick.command.gripper is not Gripper.HOLD and abs(opening - self._last_opening) > 1e-7
+        opening = obs.gripper_opening_m
+        gripper_moving = command.gripper is not Gripper.HOLD and abs(opening - self._last_opening) > 1e-7
         self._last_opening = opening
-        return bool(np.any(np.abs(tick.safety.qd) > MOTION_EPS_RADPS)) or gripper_moving
+        return bool(np.any(np.abs(safety.qd) > MOTION_EPS_RADPS)) or gripper_moving
 
-    def after_tick(self, session: Session, tick: TickRecord) -> None:
-        health = session.driver.health
-        inputs = self.inputs(session, tick, health.state)
+    def update(self, time_s: float, health: Health, inputs: LightInputs, sink: TelemetrySink) -> None:
+        """Advance both machines one tick on ``inputs``; log each change on ``/telemetry/lights/<light>`` and
+        the state indices in the tick's row."""
         reasons = {"interface": health.message or health.state.value, "manipulator": inputs.joint_error}
-        dt = session.cfg.loop_dt_s
         for name, machine, colours in (("interface", self.interface, COLOURS),
                                        ("manipulator", self.manipulator, MANIPULATOR_COLOURS)):
-            spent = self.time_in[name]
             if machine.step(inputs):
                 self.transitions += 1
                 colour, rgb = colours[machine.state]
                 self.reason[name] = reasons[name]
-                if session.recorder is not None:
-                    text = f"{machine.state.value} ({colour})" + (f": {reasons[name]}" if reasons[name] else "")
-                    session.recorder.text(f"/telemetry/lights/{name}", tick.time_s, text, rgb)
-            spent[machine.state.value] = spent.get(machine.state.value, 0.0) + dt
+                text = f"{machine.state.value} ({colour})" + (f": {reasons[name]}" if reasons[name] else "")
+                sink.text(f"/telemetry/lights/{name}", time_s, text, rgb)
+            spent = self.time_in[name]
+            spent[machine.state.value] = spent.get(machine.state.value, 0.0) + self.dt_s
+        sink.scalars({
+            "/telemetry/lights/interface": np.array([float(INTERFACE_STATES.index(self.interface.state))]),
+            "/telemetry/lights/manipulator": np.array([float(MANIPULATOR_STATES.index(self.manipulator.state))])})
 
     def colour(self, which: str) -> tuple[str, tuple[int, int, int]]:
         """(colour name, RGB) of the ``interface`` or ``manipulator`` light now."""
@@ -218,9 +236,16 @@ class LightsHook(SessionHook):
             return COLOURS[self.interface.state]
         return MANIPULATOR_COLOURS[self.manipulator.state]
 
-    def scalars(self) -> dict[str, np.ndarray]:
-        return {"/telemetry/lights/interface": np.array([float(INTERFACE_STATES.index(self.interface.state))]),
-                "/telemetry/lights/manipulator": np.array([float(MANIPULATOR_STATES.index(self.manipulator.state))])}
+    def state(self, which: str) -> LightState:
+        """The ``interface`` or ``manipulator`` light now, as the driver and the console get it."""
+        machine = self.interface if which == "interface" else self.manipulator
+        colour, rgb = self.colour(which)
+        return LightState(machine.state.value, colour, rgb, self.reason[which])
+
+    @property
+    def fault(self) -> bool:
+        """Either light shows a fault (interface) or an error (manipulator)."""
+        return self.interface.state is Light.FAULT or self.manipulator.state is Light.ERROR
 
     def metrics(self) -> dict[str, object]:
         return {"lights": {"interface_s": dict(self.time_in["interface"]),

@@ -1,0 +1,168 @@
+"""Where a session's telemetry goes: the :class:`TelemetrySink` contract, a :class:`NullSink` for sessions
+without a recording, and :class:`RecordingSink`, which puts one tick's scalars into one row of a
+:class:`~app.recording.recorder.Recorder`.
+
+Hooks and loop stages log through the sink they are handed and never test whether a recording exists.
+Per-tick scalars (``scalars``) land in the tick's row, which the loop ends with ``end_tick``; everything
+else (events, text, images, poses, shapes) is logged at once on its own timestamp. The loop's own
+``/telemetry/*`` schema is :mod:`app.session.schema`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Protocol
+
+import numpy as np
+
+from app.recording.recorder import Recorder
+from worlds.primitives import Shape
+
+
+class TelemetrySink(Protocol):
+    """What hooks and loop stages may log (the Recorder's logging methods, plus the tick's scalar row)."""
+
+    def scalars(self, values: Mapping[str, np.ndarray]) -> None:
+        """Add per-tick scalars (entity path -> 1-D array, same keys every tick) to this tick's row."""
+
+    def event(self, time_s: float, kind: str, text: str, level: str = "info") -> None:
+        """Log an event on ``/events`` at ``time_s`` [s]."""
+
+    def text(self, path: str, time_s: float, text: str, rgb: tuple[int, int, int] | None = None,
+             level: str = "info") -> None:
+        """Log a coloured text line on ``path`` at ``time_s`` [s]."""
+
+    def image(self, path: str, time_s: float, jpeg: bytes) -> None:
+        """Log a JPEG image on ``path`` at its capture time ``time_s`` [s]."""
+
+    def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
+        """Log a camera's intrinsics (static): image size [px] and focal length [px]."""
+
+    def pose(self, path: str, time_s: float | None, translation: np.ndarray, rotation: np.ndarray) -> None:
+        """Log an entity's pose: translation [m] (3,), rotation (3, 3); static when ``time_s`` is None."""
+
+    def strip(self, path: str, time_s: float, points: np.ndarray, rgb: tuple[int, int, int]) -> None:
+        """Log a 3D polyline, points (N, 3) [m], at ``time_s`` [s]."""
+
+    def static_shapes(self, path: str, shapes: Sequence[Shape]) -> None:
+        """Log a body's primitive shapes (body frame) once."""
+
+    def body_pose(self, path: str, time_s: float | None, position: Sequence[float],
+                  quaternion: Sequence[float]) -> None:
+        """Log a world body's pose, position [m] (3,), xyzw quaternion (4,); static when ``time_s`` is None."""
+
+    def layout(self, blueprint: object) -> None:
+        """Replace the recording's review layout (a Rerun blueprint)."""
+
+    def set_rate(self, record_hz: float, loop_hz: float) -> None:
+        """Keep the per-tick rows at ``record_hz`` [Hz] instead of every tick of ``loop_hz`` [Hz]."""
+
+    def live_viewer(self, executable: str) -> None:
+        """Also stream to a live viewer (before the first tick)."""
+
+
+class NullSink:
+    """A sink that keeps nothing (sessions without ``--record``)."""
+
+    def scalars(self, values: Mapping[str, np.ndarray]) -> None:
+        return None
+
+    def event(self, time_s: float, kind: str, text: str, level: str = "info") -> None:
+        return None
+
+    def text(self, path: str, time_s: float, text: str, rgb: tuple[int, int, int] | None = None,
+             level: str = "info") -> None:
+        return None
+
+    def image(self, path: str, time_s: float, jpeg: bytes) -> None:
+        return None
+
+    def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
+        return None
+
+    def pose(self, path: str, time_s: float | None, translation: np.ndarray, rotation: np.ndarray) -> None:
+        return None
+
+    def strip(self, path: str, time_s: float, points: np.ndarray, rgb: tuple[int, int, int]) -> None:
+        return None
+
+    def static_shapes(self, path: str, shapes: Sequence[Shape]) -> None:
+        return None
+
+    def body_pose(self, path: str, time_s: float | None, position: Sequence[float],
+                  quaternion: Sequence[float]) -> None:
+        return None
+
+    def layout(self, blueprint: object) -> None:
+        return None
+
+    def set_rate(self, record_hz: float, loop_hz: float) -> None:
+        return None
+
+    def live_viewer(self, executable: str) -> None:
+        return None
+
+    def end_tick(self, time_s: float, q: np.ndarray, finger_travel_m: float) -> None:
+        """Discard the tick's row (the loop ends every tick with this)."""
+        return None
+
+    def close(self) -> None:
+        """Nothing to finish."""
+        return None
+
+
+class RecordingSink:
+    """A sink writing into ``recorder``; each method forwards to the Recorder method of the same name, and
+    :meth:`end_tick` writes the scalars gathered since the last tick as one row with the arm's joint values."""
+
+    def __init__(self, recorder: Recorder) -> None:
+        self.recorder = recorder
+        self._row: dict[str, np.ndarray] = {}
+
+    def scalars(self, values: Mapping[str, np.ndarray]) -> None:
+        self._row.update(values)
+
+    def event(self, time_s: float, kind: str, text: str, level: str = "info") -> None:
+        self.recorder.event(time_s, kind, text, level)
+
+    def text(self, path: str, time_s: float, text: str, rgb: tuple[int, int, int] | None = None,
+             level: str = "info") -> None:
+        self.recorder.text(path, time_s, text, rgb, level)
+
+    def image(self, path: str, time_s: float, jpeg: bytes) -> None:
+        self.recorder.image(path, time_s, jpeg)
+
+    def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
+        self.recorder.pinhole(path, width, height, focal_px)
+
+    def pose(self, path: str, time_s: float | None, translation: np.ndarray, rotation: np.ndarray) -> None:
+        self.recorder.pose(path, time_s, translation, rotation)
+
+    def strip(self, path: str, time_s: float, points: np.ndarray, rgb: tuple[int, int, int]) -> None:
+        self.recorder.strip(path, time_s, points, rgb)
+
+    def static_shapes(self, path: str, shapes: Sequence[Shape]) -> None:
+        self.recorder.static_shapes(path, shapes)
+
+    def body_pose(self, path: str, time_s: float | None, position: Sequence[float],
+                  quaternion: Sequence[float]) -> None:
+        self.recorder.body_pose(path, time_s, position, quaternion)
+
+    def layout(self, blueprint: object) -> None:
+        self.recorder.layout(blueprint)
+
+    def set_rate(self, record_hz: float, loop_hz: float) -> None:
+        self.recorder.set_rate(record_hz, loop_hz)
+
+    def live_viewer(self, executable: str) -> None:
+        self.recorder.live_viewer(executable)
+
+    def end_tick(self, time_s: float, q: np.ndarray, finger_travel_m: float) -> None:
+        """Write this tick's row: the chain's joint angles [rad] (n,), every finger at ``finger_travel_m`` [m],
+        and the scalars gathered since the last tick."""
+        row, self._row = self._row, {}
+        self.recorder.tick(time_s, np.concatenate([q, np.full(self.recorder.n_fingers, finger_travel_m)]), row)
+
+    def close(self) -> None:
+        """Finish the recording file."""
+        self.recorder.close()
