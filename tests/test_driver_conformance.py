@@ -1,79 +1,57 @@
-"""One conformance checker for the Driver contract (drivers/base.py), run over every registered driver.
-
-Checks, per name in ``drivers.DRIVER_MODULES``:
-
-* the module imports without pybullet (in a fresh interpreter: ``'pybullet' not in sys.modules``);
-* lifecycle: connect / poll / disconnect / disconnect, twice; every command is an OperatorCommand stamped
-  no later than the loop clock; health is DISCONNECTED after disconnecting;
-* ``poll`` never blocks: median under 1 ms over 200 polls with live input; no single poll waits for input
-  (max under 0.5 s: above scheduler jitter on a loaded 2-core CI machine, below any read timeout);
-* stale input yields no motion: with motion asked for, the transport goes silent, and ``stale_after_s``
-  later the command the loop would use (its own staleness rule) moves nothing;
-* a hardware driver without its hardware fails at connect with a DriverError saying what to check.
+"""The Driver contract (drivers/base.py), checked over every registered driver by the library checker
+:mod:`drivers.conformance` (which a third party runs on its own driver), and the checker itself.
 
 **Adding a driver.** A driver that needs hardware or a transport registers a *rig factory* in :data:`RIGS`:
-``factory(ctx) -> Rig`` that builds the driver on a real transport (pty, UDP on 127.0.0.1, SDL virtual pad)
+``factory(ctx) -> DriverRig`` that builds the driver on a real transport (pty, UDP on 127.0.0.1, SDL virtual pad)
 and says how to ask for motion and how to silence the input. Drivers without an entry are built with
-``PLUGIN.create(ctx)`` and checked for lifecycle and timing only. A registered module that does not exist yet
-(or has no ``PLUGIN``) is skipped with the reason "module not written yet".
+``PLUGIN.create(ctx)`` and checked for lifecycle, timing and abilities only. A registered driver whose module
+does not import fails every check.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import statistics
-import subprocess
-import sys
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from app.core.command import Mode, OperatorCommand
-from app.core.errors import DriverError, HmmError
+from app.core.errors import DriverError
+from app.core.feedback import Feedback
 from app.core.observation import Observation
 from app.robot.robot_model import RobotModel
 from drivers import DRIVER_MODULES, get_driver_plugin
 from drivers.base import Driver, DriverContext, Health, HealthState
+from drivers.conformance import (
+    ConformanceError,
+    DriverRig,
+    check_abilities,
+    check_driver,
+    check_lifecycle,
+    check_module,
+    check_poll_timing,
+    check_stale_input,
+)
+from tests.conftest import ConstantDriver
 from worlds.empty import EmptyWorld
 
 ROOT = Path(__file__).resolve().parent.parent
-POLL_BUDGET_S = 1e-3  # median poll time [s]
-POLL_MAX_S = 0.5  # worst single poll [s]: a poll that waits for input blocks for a read timeout
-MOTION_WAIT_S = 1.0  # how long [s] the input may take to produce motion
+RigFactory = Callable[[DriverContext], DriverRig]
 
 
-@dataclass
-class Rig:
-    """A driver on its transport. ``start_motion`` makes the input ask for motion (dead-man held and a
-    deflection); ``go_silent`` stops the device or transport delivering input. None: not applicable."""
-
-    driver: Driver
-    connect: Callable[[], None]
-    start_motion: Callable[[], None] | None = None
-    go_silent: Callable[[], None] | None = None
-    close: Callable[[], None] = field(default=lambda: None)
-
-
-RigFactory = Callable[[DriverContext], Rig]
-
-
-def _plain(ctx: DriverContext, name: str) -> Rig:
+def _plain(ctx: DriverContext, name: str) -> DriverRig:
     driver = get_driver_plugin(name).create(ctx)
-    return Rig(driver, driver.connect)
+    return DriverRig(driver, driver.connect)
 
 
-def _scripted(ctx: DriverContext) -> Rig:
+def _scripted(ctx: DriverContext) -> DriverRig:
     rig = _plain(ctx, "scripted")
     rig.start_motion = lambda: None  # it moves toward its first waypoint whenever it sees the arm
     return rig
 
 
-def _keyboard(ctx: DriverContext) -> Rig:
+def _keyboard(ctx: DriverContext) -> DriverRig:
     import pygame
 
     rig = _plain(ctx, "keyboard")
@@ -86,7 +64,7 @@ def _keyboard(ctx: DriverContext) -> Rig:
     return rig
 
 
-def _gamepad(ctx: DriverContext) -> Rig:
+def _gamepad(ctx: DriverContext) -> DriverRig:
     from tests.sdl_virtual import VirtualPad
 
     pad = VirtualPad().attach()
@@ -98,7 +76,7 @@ def _gamepad(ctx: DriverContext) -> Rig:
         pad.set_button("leftshoulder", True)
         pad.set_axis("righty", -1.0)
 
-    return Rig(driver, driver.connect, start, pad.detach, pad.detach)
+    return DriverRig(driver, driver.connect, start, pad.detach, pad.detach)
 
 
 class StreamingHid:
@@ -125,7 +103,7 @@ class StreamingHid:
         self.counts = None
 
 
-def _spacemouse(ctx: DriverContext) -> Rig:
+def _spacemouse(ctx: DriverContext) -> DriverRig:
     from drivers.spacemouse import SpaceMouseDriver
 
     hid = StreamingHid()
@@ -139,18 +117,18 @@ def _spacemouse(ctx: DriverContext) -> Rig:
     def silence() -> None:
         hid.counts = None  # the device stops reporting while the last state is off centre
 
-    return Rig(driver, driver.connect, start, silence)
+    return DriverRig(driver, driver.connect, start, silence)
 
 
-def _master_arm(ctx: DriverContext) -> Rig:
+def _master_arm(ctx: DriverContext) -> DriverRig:
     from tests.device_rigs import MasterArmLink
 
     link = MasterArmLink()
     driver = link.driver()
-    return Rig(driver, lambda: link.connect(driver), lambda: link.arm(driver), lambda: None, link.close)
+    return DriverRig(driver, lambda: link.connect(driver), lambda: link.arm(driver), lambda: None, link.close)
 
 
-def _phone(ctx: DriverContext) -> Rig:
+def _phone(ctx: DriverContext) -> DriverRig:
     from drivers.phone.driver import PhoneDriver
     from drivers.phone.emulator import PhonePose, datagrams
     from drivers.phone.packets import PhoneButtons
@@ -173,10 +151,10 @@ def _phone(ctx: DriverContext) -> Rig:
         for sender in senders:
             sender.close()
 
-    return Rig(driver, connect, start, lambda: None, close)
+    return DriverRig(driver, connect, start, lambda: None, close)
 
 
-def _replay(ctx: DriverContext) -> Rig:
+def _replay(ctx: DriverContext) -> DriverRig:
     import json
     import tempfile
 
@@ -188,7 +166,7 @@ def _replay(ctx: DriverContext) -> Rig:
     lines += [{"t": 0.01 * k, "c": {"ts": 0.01 * k, "enable": True, "twist": [0.5, 0, 0, 0, 0, 0]}} for k in range(100)]
     path.write_text("\n".join(json.dumps(x) for x in lines) + "\n")
     driver = ReplayDriver(read_log(path), len(ctx.joint_names))
-    return Rig(driver, driver.connect)
+    return DriverRig(driver, driver.connect)
 
 
 # The hook: one rig factory per driver that needs hardware or a transport (or a way to ask for motion).
@@ -203,143 +181,59 @@ RIGS: dict[str, RigFactory] = {
 }
 
 
-# -- the checker ------------------------------------------------------------------------------------------
+# -- the checks, over every registered driver -----------------------------------------------------------------
 @pytest.fixture(scope="module")
 def arm() -> tuple[DriverContext, Observation]:
     robot = RobotModel(ROOT / "urdf" / "hmm_arm.urdf", "tool")
     home = robot.fk(robot.home)
     ctx = DriverContext(tuple(robot.joint_names), robot.lower, robot.upper, robot.home,
-                        tuple(EmptyWorld().plan(home)), argparse.Namespace())
+                        tuple(EmptyWorld().plan(home)))
     obs = Observation(time_s=0.0, q=robot.home.copy(), qd=np.zeros(robot.n), tool_position=home.position,
                       tool_rotation=home.rotation)
     return ctx, obs
 
 
-def _skip_if_unwritten(exc: ModuleNotFoundError) -> None:
-    if exc.name and exc.name.startswith(("drivers.", "tests.")):
-        pytest.skip(f"module not written yet ({exc.name})")
-    raise exc
-
-
-def _module(name: str) -> object:
-    try:
-        module = importlib.import_module(DRIVER_MODULES[name])
-    except ModuleNotFoundError as exc:
-        _skip_if_unwritten(exc)
-    if not hasattr(module, "PLUGIN"):
-        pytest.skip(f"module not written yet ({DRIVER_MODULES[name]} has no PLUGIN)")
-    return module
-
-
 @pytest.fixture
-def rig(request: pytest.FixtureRequest, arm: tuple[DriverContext, Observation]) -> Iterator[Rig]:
+def rig(request: pytest.FixtureRequest, arm: tuple[DriverContext, Observation]) -> Iterator[DriverRig]:
     name = request.param
-    _module(name)
-    try:
-        made = RIGS.get(name, lambda ctx: _plain(ctx, name))(arm[0])
-    except ModuleNotFoundError as exc:
-        _skip_if_unwritten(exc)
+    get_driver_plugin(name)  # a registered driver whose module does not import fails here
+    made = RIGS.get(name, lambda ctx: _plain(ctx, name))(arm[0])
     yield made
     made.driver.disconnect()
     made.close()
 
 
-def _connect(rig: Rig) -> None:
-    try:
-        rig.connect()
-    except HmmError as exc:
-        pytest.fail(f"{rig.driver.name}: connect failed ({exc}); if it needs hardware or a transport, add a rig "
-                    "factory for it to RIGS in tests/test_driver_conformance.py")
-
-
-def _moves(cmd: OperatorCommand) -> bool:
-    return cmd.enable and (cmd.mode is Mode.JOINT_POSITION or any(cmd.twist) or any(cmd.jog or ()))
-
-
-class LoopView:
-    """Polls like the loop does and applies its rule: keep the newest command until it is stale."""
-
-    def __init__(self, rig: Rig, obs: Observation) -> None:
-        self.driver, self.obs = rig.driver, obs
-        self.last: OperatorCommand | None = None
-
-    def poll(self) -> bool:
-        """Poll once; True if the command the loop would use now moves the arm."""
-        now = time.monotonic()
-        cmd = self.driver.poll(now, self.obs)
-        if cmd is not None:
-            assert isinstance(cmd, OperatorCommand), f"poll returned {type(cmd).__name__}"
-            assert cmd.timestamp_s <= now + 1e-9, "a command is stamped later than the loop clock it was read on"
-            self.last = cmd
-        stale = self.last is None or now - self.last.timestamp_s > self.driver.stale_after_s
-        return not stale and _moves(self.last)
-
-    def poll_until_motion(self) -> bool:
-        deadline = time.monotonic() + MOTION_WAIT_S
-        while time.monotonic() < deadline:
-            if self.poll():
-                return True
-            time.sleep(0.001)
-        return False
-
-
 NAMES = list(DRIVER_MODULES)
 
 
+def test_every_registered_driver_has_a_rig_or_needs_none() -> None:
+    assert set(RIGS) == set(NAMES)  # a new driver gets a rig here, or is removed from this check on purpose
+
+
 @pytest.mark.parametrize("name", NAMES)
-def test_module_does_not_import_pybullet(name: str) -> None:
-    _module(name)
-    code = (f"import importlib, sys; importlib.import_module({DRIVER_MODULES[name]!r}).PLUGIN; "
-            "print(','.join(m for m in ('pybullet', 'pybullet_data', 'app.robot.physics') if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "", f"{DRIVER_MODULES[name]} imports {out.stdout.strip()}"
+def test_module_imports_only_the_layers_below(name: str) -> None:
+    check_module(DRIVER_MODULES[name])
 
 
 @pytest.mark.parametrize("rig", NAMES, indirect=True)
-def test_lifecycle_twice(rig: Rig, arm: tuple[DriverContext, Observation]) -> None:
-    view = LoopView(rig, arm[1])
-    for _ in range(2):
-        _connect(rig)
-        assert isinstance(rig.driver.health, Health)
-        for _ in range(5):
-            view.poll()
-        rig.driver.disconnect()
-        rig.driver.disconnect()
-        assert rig.driver.health.state is HealthState.DISCONNECTED
+def test_lifecycle_twice(rig: DriverRig, arm: tuple[DriverContext, Observation]) -> None:
+    check_lifecycle(rig, arm[1])
 
 
 @pytest.mark.parametrize("rig", NAMES, indirect=True)
-def test_poll_never_blocks(rig: Rig, arm: tuple[DriverContext, Observation]) -> None:
-    _connect(rig)
-    view = LoopView(rig, arm[1])
-    view.poll()
-    if rig.start_motion is not None:
-        rig.start_motion()
-    durations = []
-    for _ in range(200):
-        t0 = time.perf_counter()
-        view.poll()
-        durations.append(time.perf_counter() - t0)
-    assert statistics.median(durations) < POLL_BUDGET_S, f"median poll {statistics.median(durations) * 1e3:.3f} ms"
-    assert max(durations) < POLL_MAX_S, f"slowest poll {max(durations) * 1e3:.1f} ms"
+def test_poll_never_blocks(rig: DriverRig, arm: tuple[DriverContext, Observation]) -> None:
+    check_poll_timing(rig, arm[1])
 
 
 @pytest.mark.parametrize("rig", NAMES, indirect=True)
-def test_stale_input_yields_no_motion(rig: Rig, arm: tuple[DriverContext, Observation]) -> None:
-    if rig.start_motion is None or rig.go_silent is None:
+def test_stale_input_yields_no_motion(rig: DriverRig, arm: tuple[DriverContext, Observation]) -> None:
+    if not check_stale_input(rig, arm[1]):
         pytest.skip(f"{rig.driver.name} reads its input afresh every poll; its input cannot go stale")
-    _connect(rig)
-    view = LoopView(rig, arm[1])
-    view.poll()
-    rig.start_motion()
-    assert view.poll_until_motion(), "the rig asked for motion but the driver never commanded any"
-    rig.go_silent()
-    t_silent = time.monotonic()
-    while time.monotonic() < t_silent + rig.driver.stale_after_s + 0.02:
-        view.poll()
-        time.sleep(0.002)
-    assert not any(view.poll() for _ in range(5)), "input went silent but motion is still commanded"
+
+
+@pytest.mark.parametrize("rig", NAMES, indirect=True)
+def test_optional_abilities(rig: DriverRig, arm: tuple[DriverContext, Observation]) -> None:
+    check_abilities(rig, arm[1])
 
 
 def test_spacemouse_without_a_device_fails_at_connect_with_a_clear_message(arm) -> None:
@@ -351,3 +245,68 @@ def test_spacemouse_without_a_device_fails_at_connect_with_a_clear_message(arm) 
     driver = PLUGIN.create(arm[0])
     with pytest.raises(DriverError, match=r"no 3Dconnexion SpaceMouse found.*plug it in"):
         driver.connect()
+
+
+# -- the checker catches what it is for -----------------------------------------------------------------------
+class Blocking(ConstantDriver):
+    def poll(self, now_s: float, obs):
+        time.sleep(0.003)  # waits for input
+        return super().poll(now_s, obs)
+
+
+class StillConnected(ConstantDriver):
+    @property
+    def health(self) -> Health:
+        return Health(HealthState.OK)
+
+
+class Restamping(ConstantDriver):
+    """Stamps the last input it ever read with the time of each poll: stale input looks fresh."""
+
+    def __init__(self) -> None:
+        super().__init__(enable=True, twist=(0.5, 0, 0, 0, 0, 0))
+        self.silent = False  # set when the input stops; it keeps sending the old deflection, stamped afresh
+
+
+class BadRawState(ConstantDriver):
+    def raw_state(self) -> dict[str, float]:
+        return {"stick": "left"}  # type: ignore[dict-item]
+
+
+class BadKeys(ConstantDriver):
+    console_keys = ("space", "deadman")
+
+
+class BadFeedback(ConstantDriver):
+    def send_feedback(self, feedback: Feedback) -> None:
+        if feedback.estop:
+            raise ValueError("no LED for that")
+
+
+def test_a_plain_driver_passes_and_the_staleness_check_is_reported_skipped() -> None:
+    assert check_driver(ConstantDriver(enable=True, twist=(0.1, 0, 0, 0, 0, 0))) == ["stale_input"]
+
+
+@pytest.mark.parametrize(("driver", "message"), [
+    (Blocking(), "median poll"), (StillConnected(), "after disconnect"), (BadRawState(), "raw_state"),
+    (BadKeys(), "'deadman' is no pygame key name")])
+def test_the_checker_catches_a_broken_driver(driver: Driver, message: str) -> None:
+    with pytest.raises(ConformanceError, match=message):
+        check_driver(driver)
+
+
+def test_the_checker_catches_feedback_a_driver_cannot_take() -> None:
+    with pytest.raises(ValueError, match="no LED"):
+        check_driver(BadFeedback())
+
+
+def test_the_checker_catches_input_that_never_goes_stale() -> None:
+    driver = Restamping()
+    rig = DriverRig(driver, start_motion=lambda: None, go_silent=lambda: setattr(driver, "silent", True))
+    with pytest.raises(ConformanceError, match="still commanded"):
+        check_driver(rig)
+
+
+def test_a_module_that_does_not_import_fails(tmp_path) -> None:
+    with pytest.raises(ConformanceError, match="does not import cleanly"):
+        check_module("drivers.no_such_driver")

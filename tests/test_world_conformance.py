@@ -1,5 +1,6 @@
-"""The World contract, checked for every registered world (worlds/base.py): it builds, resets twice to the same
-state, steps 1 s without NaN and reports its status; its plan, bodies and CLI flags are well formed."""
+"""The World contract (worlds/base.py), checked for every registered world by the library checker
+:mod:`worlds.conformance` (which a third party runs on its own world), and the checker itself; the worlds' CLI
+flags are well formed."""
 
 from __future__ import annotations
 
@@ -8,72 +9,71 @@ import argparse
 import numpy as np
 import pytest
 
-from app.core.observation import Waypoint
+from app.core.errors import ConformanceError
 from app.robot.physics import Sim
-from app.robot.robot_model import RobotModel
 from app.session.grasp import add_arguments as add_grasp_arguments
-from tests.conftest import HMM_URDF
 from worlds import get_world_plugin, world_names
-from worlds.base import TaskStatus, World
+from worlds.base import TaskStatus, World, WorldBody
+from worlds.conformance import check_world
+from worlds.empty import EmptyWorld
+from worlds.primitives import Shape
 
 # every registered world with its defaults, plus the other chain model
 CASES = [(name, {}) for name in world_names()] + [("hoist_chain", {"chain": "simple"})]
 
 
-def _state(sim: Sim, world: World) -> np.ndarray:
-    """Every world body's pose and velocity, and every joint of a multi-link world body, flattened."""
-    c = sim.client
-    out: list[float] = []
-    for body in sorted({b.body_id for b in world.bodies()}):
-        p, q = c.getBasePositionAndOrientation(body)
-        v, w = c.getBaseVelocity(body)
-        out += [*p, *q, *v, *w]
-        out += [x for j in range(c.getNumJoints(body)) for x in c.getJointState(body, j)[:2]]
-    return np.array(out)
-
-
-def _build(name: str, flags: dict) -> tuple[Sim, World]:
-    robot = RobotModel(HMM_URDF, "tool")
-    sim = Sim(robot)
-    world = get_world_plugin(name).create(argparse.Namespace(**flags))
-    world.build(sim)
-    return sim, world
-
-
 @pytest.mark.parametrize(("name", "flags"), CASES, ids=[f"{n}-{'-'.join(f.values()) or 'default'}" for n, f in CASES])
 def test_world_conforms_to_the_contract(name: str, flags: dict) -> None:
-    sim, world = _build(name, flags)
-    try:
-        robot = sim.robot
-        for b in world.bodies():
-            assert sim.client.getBodyInfo(b.body_id), b.name
-            assert all(s.kind in ("box", "cylinder", "capsule") for s in b.shapes)
-        world.reset(5)
-        sim.reset_arm(robot.home)
-        first = _state(sim, world)
-        for _ in range(300):
-            world.before_step(sim)
-            sim.step()
-        world.reset(5)
-        sim.reset_arm(robot.home)
-        np.testing.assert_allclose(_state(sim, world), first, atol=1e-9)
-        for k in range(1000):  # 1 s, the arm's motors off: it falls on the world
-            world.before_step(sim)
-            sim.step()
-            if k % 10 == 0:
-                status = world.status(sim)
-                assert isinstance(status, TaskStatus) and isinstance(status.success, bool)
-                assert 0.0 <= status.progress <= 1.0 and status.phase
-                assert all(np.isfinite(float(v)) for v in status.details.values()), status.details
-        assert np.all(np.isfinite(_state(sim, world)))
-        plan = world.plan(robot.fk(robot.home))
-        assert plan and all(isinstance(wp, Waypoint) for wp in plan)
-        for wp in plan:
-            assert wp.position.shape == (3,) and np.all(np.isfinite(wp.position))
-            if wp.rotation is not None:
-                np.testing.assert_allclose(wp.rotation @ wp.rotation.T, np.eye(3), atol=1e-9)
-    finally:
-        sim.close()
+    check_world(get_world_plugin(name).create(argparse.Namespace(**flags)))
+
+
+class Forgetful(EmptyWorld):
+    """A world with a box dropped from 0.5 m whose reset forgets to put it back."""
+
+    def build(self, sim: Sim) -> None:
+        super().build(sim)
+        c = self.client = sim.client
+        self.box = c.createMultiBody(1.0, c.createCollisionShape(c.GEOM_BOX, halfExtents=[0.1] * 3),
+                                     basePosition=[2.0, 0.0, 0.5])
+
+    def bodies(self) -> list[WorldBody]:
+        return [WorldBody("box", self.box, shapes=(Shape("box", (0.1, 0.1, 0.1)),))]
+
+
+class Resetting(Forgetful):
+    """The same world, reset right: the box back at its start, at rest."""
+
+    def reset(self, seed: int) -> None:
+        super().reset(seed)
+        self.client.resetBasePositionAndOrientation(self.box, [2.0, 0.0, 0.5], [0, 0, 0, 1])
+        self.client.resetBaseVelocity(self.box, [0, 0, 0], [0, 0, 0])
+
+
+class Twins(Resetting):
+    def bodies(self) -> list[WorldBody]:
+        return [WorldBody("box", self.box), WorldBody("box", self.box)]
+
+
+class Pointless(Resetting):
+    def camera_target(self) -> np.ndarray:
+        return np.array([np.inf, 0.0, 0.0])
+
+
+class BadStatus(EmptyWorld):
+    def status(self, sim: Sim) -> TaskStatus:
+        return TaskStatus(progress=1.5, phase="overdone")
+
+
+def test_the_checker_catches_a_broken_world() -> None:
+    check_world(Resetting())  # the reference passes
+    with pytest.raises(ConformanceError, match="twice gave different states"):
+        check_world(Forgetful())
+    with pytest.raises(ConformanceError, match="unique"):
+        check_world(Twins())
+    with pytest.raises(ConformanceError, match=r"progress must lie in \[0, 1\]"):
+        check_world(BadStatus())
+    with pytest.raises(ConformanceError, match="camera_target"):
+        check_world(Pointless())
 
 
 def test_world_flags_coexist_and_feed_the_factories() -> None:

@@ -35,3 +35,8 @@ class DriverError(HmmError):
 
 class DisplayError(HmmError):
     """Interactive mode was asked for on a machine without a display."""
+
+
+class ConformanceError(HmmError, AssertionError):
+    """A plugin breaks its family's contract (``drivers.conformance``, ``worlds.conformance``); the message names
+    the rule and the fix. An AssertionError too, so test runners report it as a failed check."""
