@@ -19,12 +19,11 @@ from app.robot.robot_model import RobotModel
 
 @dataclass(frozen=True)
 class JointState:
-    """Measured chain state: angles [rad] (n,), speeds [rad/s] (n,), applied efforts [N m] (n,), and the
-    mean finger travel [m] from the closed stop (0 for an arm without fingers)."""
+    """Measured chain state: angles [rad] (n,), speeds [rad/s] (n,), and the mean finger travel [m] from the
+    closed stop (0 for an arm without fingers)."""
 
     q: np.ndarray
     qd: np.ndarray
-    effort: np.ndarray
     finger_travel_m: float = 0.0
 
 
@@ -85,11 +84,11 @@ class Sim:
 
     def joint_state(self) -> JointState:
         """Measured chain state from the simulator (the ground truth; controllers see encoders)."""
-        q, qd, _, effort = zip(*pybullet.getJointStates(self.arm_id, self.full_ids, physicsClientId=self._cid),
-                               strict=True)
-        q, qd, effort, chain = np.array(q), np.array(qd), np.array(effort), self.chain_in_full
+        q, qd, _, _ = zip(*pybullet.getJointStates(self.arm_id, self.full_ids, physicsClientId=self._cid),
+                          strict=True)
+        q, qd, chain = np.array(q), np.array(qd), self.chain_in_full
         fingers = float(np.mean(q[self.fingers_in_full])) if self.fingers_in_full.size else 0.0
-        return JointState(q[chain], qd[chain], effort[chain], fingers)
+        return JointState(q[chain], qd[chain], fingers)
 
     def full_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Positions and speeds of every movable joint in pinocchio's full-model order, shapes (nq,)."""
@@ -101,11 +100,6 @@ class Sim:
         """Apply efforts [N m or N] to every movable joint, pinocchio's full-model order (nq,)."""
         pybullet.setJointMotorControlArray(self.arm_id, self.full_ids, pybullet.TORQUE_CONTROL,
                                            forces=tau.tolist(), physicsClientId=self._cid)
-
-    def set_torques(self, tau: np.ndarray) -> None:
-        """Apply chain joint torques [N m] for the next step (velocity motors must be off: force 0)."""
-        self.client.setJointMotorControlArray(self.arm_id, self.joint_ids, pybullet.TORQUE_CONTROL,
-                                              forces=list(tau))
 
     def arm_contacts(self, ignore: set[int] | frozenset[int] = frozenset()) -> list[tuple[int, int, float]]:
         """Contacts of the arm with other bodies now: (other body id, arm link index, normal force [N]).

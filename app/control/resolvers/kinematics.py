@@ -49,15 +49,10 @@ def manipulability_gradient(jac: np.ndarray, hess: np.ndarray | None = None) -> 
     return w, w * np.einsum("ab,abk->k", pinv_t, hess)
 
 
-def limit_cost(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Chan & Dubey's per-joint cost (q_max - q_min)^2 / (4 (q_max - q) (q - q_min)), shape (n,): 1 mid-range,
-    infinite at a limit (IEEE Trans. Robotics and Automation 11(2), 1995, eq. 13). ``q`` [rad] inside the limits."""
-    span = upper - lower
-    return span * span / (4.0 * (upper - q) * (q - lower))
-
-
 def limit_cost_gradient(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """dH/dq (n,) [1/rad] of :func:`limit_cost`: span^2 (2q - q_max - q_min) / (4 (q_max - q)^2 (q - q_min)^2)."""
+    """dH/dq (n,) [1/rad] of Chan & Dubey's per-joint cost H = (q_max - q_min)^2 / (4 (q_max - q) (q - q_min))
+    (1 mid-range, infinite at a limit; IEEE Trans. Robotics and Automation 11(2), 1995, eq. 13):
+    span^2 (2q - q_max - q_min) / (4 (q_max - q)^2 (q - q_min)^2). ``q`` [rad] inside the limits."""
     span = upper - lower
     return span * span * (2.0 * q - upper - lower) / (4.0 * (upper - q) ** 2 * (q - lower) ** 2)
 

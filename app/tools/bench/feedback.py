@@ -1,6 +1,6 @@
 """``python main.py bench feedback``: the cost of operator feedback.
 
-1. Headless real-time factor of a scripted session (``--world``, default pin_place, else empty) with two
+1. Headless real-time factor of a scripted session (``--world``, default pin_place) with two
    cameras at the defaults (320x240, 10 Hz, a render process each) against the same session without
    cameras; with the CPU time [s] per simulated second of the loop and of the renderers, which bounds
    the real-time factor on an idle 2-core machine.
@@ -14,7 +14,6 @@
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import os
 import tempfile
@@ -119,7 +118,7 @@ def interactive(seconds: float, tmp: Path) -> dict[str, float]:
 
 def main(argv: list[str]) -> int:
     """Run the benchmark; prints a Markdown table and optionally writes ``--json``."""
-    default_world = "pin_place" if importlib.util.find_spec("worlds.pin_place") else "empty"
+    default_world = "pin_place"
     parser = argparse.ArgumentParser(prog="python main.py bench feedback", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--world", default=default_world, help=f"task world (default {default_world})")

@@ -4,7 +4,7 @@ Each case is the README's scripted run of its world (default speeds, seed resolv
 own success (or ``--duration``), recorded to a temporary .rrd like ``--record`` does:
 
 - ``empty``: the empty world's tour (reference: the cost of the arm, loop and recording alone);
-- ``pin_place``: with hydraulic actuators when they are registered, else ideal ones (the table says which);
+- ``pin_place``: with hydraulic actuators (the table says which);
 - ``hoist_chain simple`` and ``hoist_chain collision``: the two chain models, ideal actuators.
 
 Real-time factor = simulated time / wall time (goals: pin_place >= 10, simple >= 10, collision >= 1); the CPU
@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 
-from app.actuation.actuators import ACTUATORS
 from app.core.config import SessionConfig
 from app.session.loop import Session
 
@@ -30,8 +29,7 @@ GOALS = {"empty": None, "pin_place": 10.0, "hoist_chain simple": 10.0, "hoist_ch
 
 def cases() -> list[tuple[str, str, str, dict[str, str]]]:
     """(label, world, actuators, world flags) of every benchmark case."""
-    pin_actuators = "hydraulic" if "hydraulic" in ACTUATORS else "ideal"
-    return [("empty", "empty", "ideal", {}), ("pin_place", "pin_place", pin_actuators, {}),
+    return [("empty", "empty", "ideal", {}), ("pin_place", "pin_place", "hydraulic", {}),
             ("hoist_chain simple", "hoist_chain", "ideal", {"chain": "simple"}),
             ("hoist_chain collision", "hoist_chain", "ideal", {"chain": "collision"})]
 
