@@ -176,6 +176,8 @@ class StatusLights:
         self._last_fault_s = -np.inf
         self._fault_text = ""
         self._last_opening = opening_m
+        self._low, self._high = lower - config.limit_tolerance_rad, upper + config.limit_tolerance_rad
+        self._shown = {name: self._light(name) for name in ("interface", "manipulator")}
 
     def inputs(self, time_s: float, health: Health, estop: bool, driver_error: bool, command: OperatorCommand,
                safety: SafetyResult, obs: Observation, events: Sequence[Event],
@@ -186,8 +188,7 @@ class StatusLights:
         for ev in events:
             if ev.kind in FAULT_EVENT_KINDS:
                 self._last_fault_s, self._fault_text = time_s, f"{ev.kind}: {ev.text}"
-        tol = self.config.limit_tolerance_rad
-        ok = (obs.q >= self.lower - tol) & (obs.q <= self.upper + tol)  # False for NaN too
+        ok = (obs.q >= self._low) & (obs.q <= self._high)  # False for NaN too
         error = ""
         if not ok.all():
             if not (np.isfinite(obs.q).all() and np.isfinite(obs.qd).all()):
@@ -224,6 +225,7 @@ class StatusLights:
                 self.reason[name] = reasons[name]
                 text = f"{machine.state.value} ({colour})" + (f": {reasons[name]}" if reasons[name] else "")
                 sink.text(f"/telemetry/lights/{name}", time_s, text, rgb)
+                self._shown[name] = self._light(name)
             spent = self.time_in[name]
             spent[machine.state.value] = spent.get(machine.state.value, 0.0) + self.dt_s
         sink.scalars({
@@ -238,6 +240,9 @@ class StatusLights:
 
     def state(self, which: str) -> LightState:
         """The ``interface`` or ``manipulator`` light now, as the driver and the console get it."""
+        return self._shown[which]
+
+    def _light(self, which: str) -> LightState:
         machine = self.interface if which == "interface" else self.manipulator
         colour, rgb = self.colour(which)
         return LightState(machine.state.value, colour, rgb, self.reason[which])
