@@ -65,6 +65,11 @@ def test_hooks_get_info_and_a_frozen_context_in_order_and_can_stop_the_run() -> 
     assert metrics["events"][-1] == {"time_s": 0.05, "kind": "stop", "text": "second has seen enough"}
     assert all(c.latency_s == pytest.approx(0.0, abs=1e-12) for c in first.ticks)  # input acts the same tick
     assert isinstance(ctx.feedback, Feedback) and ctx.feedback.interface.state == "actuated"
+    assert ctx.feedback.interface.colour == "orange" and ctx.feedback.manipulator.state == "active"
+    distance = np.array(ctx.feedback.limit_distance_rad)  # [rad] to the nearer limit, per joint
+    np.testing.assert_allclose(distance, np.minimum(ctx.observation.q - session.robot.lower,
+                                                    session.robot.upper - ctx.observation.q))
+    assert not ctx.feedback.in_contact and not ctx.feedback.holding and not ctx.feedback.fault
     assert ctx.task.progress == 0.0 and not ctx.task.success
     np.testing.assert_array_equal(ctx.kinematics.q_true, ctx.observation.q)
     np.testing.assert_allclose(ctx.kinematics.achieved_twist, ctx.kinematics.jacobian @ ctx.observation.qd)

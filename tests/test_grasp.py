@@ -83,6 +83,7 @@ class PalmWatch(SessionHook):
     def __init__(self) -> None:
         self.slip_m, self.speed_mps, self._last = 0.0, 0.0, None
         self.pin_z: list[tuple[float, float]] = []
+        self.contact: list[tuple[bool, tuple[str, ...]]] = []  # per tick: in_contact, event kinds
         self.grasp: GraspManager | None = None
 
     def on_start(self, info: SessionInfo) -> None:
@@ -91,6 +92,7 @@ class PalmWatch(SessionHook):
     def after_tick(self, ctx: TickContext) -> None:
         grasp = self.grasp
         assert (grasp.held is not None) == ctx.feedback.holding  # the driver's feedback says what is held
+        self.contact.append((ctx.observation.in_contact, tuple(e.kind for e in ctx.events)))
         if grasp.held is not None:
             p, _ = grasp.relative_pose(grasp.held)
             self.slip_m = max(self.slip_m, float(np.linalg.norm(p - grasp.grasp_pose[0])))
@@ -118,6 +120,9 @@ def test_grasped_pin_stays_in_the_palm_at_full_speed_and_falls_when_let_go() -> 
         m = session.run()
         let_go = next(e["time_s"] for e in m["events"] if e["kind"] == "release")
     assert m["grasps"] == 1 and m["drops"] == 0
+    at = next(i for i, (_, kinds) in enumerate(watch.contact) if "grasp" in kinds)
+    assert watch.contact[at - 1][0] and not watch.contact[at][0]  # the fingers on the pin are contact until the
+    # grasp, and from the grasp's own tick on the held pin is not (no one-tick lag)
     assert watch.speed_mps > 0.8  # the joints' speed limits, not the command, set this pace
     assert watch.slip_m < 0.005
     z_at = dict(watch.pin_z)
