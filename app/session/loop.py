@@ -52,6 +52,12 @@ class Session:
         driver: the operator's driver (None: the one ``cfg.driver`` names); world: likewise ``cfg.world``.
         hooks: observers called after every tick, in this order.
         lights: status light thresholds (None: the defaults).
+
+    Attributes:
+        device: the operator's own driver; link: the injected link around it (None: no ``--inject-*``);
+            driver: what the loop polls (the link, else the device).
+        task: the task stage; lights: the status lights; gate: the input gate (its counters).
+        observation, kinematics, task_tick: the state after the last tick; time_s: the loop time [s].
     """
 
     def __init__(self, cfg: SessionConfig, driver: Driver | None = None, world: World | None = None,
