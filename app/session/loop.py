@@ -104,7 +104,7 @@ class Session:
         self._recording = cfg.record_path is not None
         if self._recording:
             self.sink = RecordingSink(Recorder(cfg.record_path, robot.urdf_path, robot.joint_names,
-                                               [n for n in robot.off_chain_joints if n.endswith("finger_joint")]))
+                                               list(self.sim.finger_names)))
         self.time_s = 0.0
         self._tick = 0
         self._last_limiter = ""

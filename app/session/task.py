@@ -96,6 +96,8 @@ class TaskMonitor:
         self.sim, self.sink, self.event = sim, sink, event
         self.bodies: list[WorldBody] = self.world.bodies()
         self.grasp = GraspManager(sim, self.bodies, self.grasp_config)
+        if not self.grasp.enabled and any(b.graspable for b in self.bodies):
+            event("grasp_off", self.grasp.reason, "warn")
         self.names = {(b.body_id, b.link_index): b for b in self.bodies}
         self.body_names = {b.body_id: b.name.split("/")[0] for b in self.bodies}  # fallback: the body's group
         self.link_names = {i: name for name, i in sim.link_index.items()}
