@@ -9,10 +9,12 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from app.robot.physics import Sim
+if TYPE_CHECKING:  # annotations only: the actuator registry is imported for --help
+    from app.robot.physics import Sim
 
 
 @dataclass(frozen=True)

@@ -5,13 +5,15 @@ from __future__ import annotations
 from typing import Any
 
 from app.actuation.controllers.base import ControlInput, JointController, build_controller
-from app.actuation.controllers.linear import PidController, RateController, StateFeedbackController
-from app.actuation.controllers.switching import BangBangController, SlidingModeController
 from app.core.registry import Registry
 
-CONTROLLERS: Registry[type[JointController]] = Registry("controller")
-for _cls in (RateController, PidController, StateFeedbackController, SlidingModeController, BangBangController):
-    CONTROLLERS.register(_cls.name, _cls)
+CONTROLLERS: Registry[type[JointController]] = Registry("controller", {
+    "rate": "app.actuation.controllers.linear:RateController",
+    "pid": "app.actuation.controllers.linear:PidController",
+    "state_feedback": "app.actuation.controllers.linear:StateFeedbackController",
+    "sliding_mode": "app.actuation.controllers.switching:SlidingModeController",
+    "bang_bang": "app.actuation.controllers.switching:BangBangController",
+})
 
 
 def make_controller(name: str, n: int, gains: dict[str, Any] | None = None) -> JointController:

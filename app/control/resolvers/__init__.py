@@ -1,7 +1,8 @@
 """Redundancy resolvers by ``--resolver`` name (see README "Resolvers").
 
 ``seed*`` are the dissertation's lock-n-joints method with different selection criteria
-(app/control/resolvers/criteria.py); the rest are the field's baselines behind the same interface.
+(app/control/resolvers/criteria.py); the rest are the field's baselines behind the same interface. Entries are
+lazy: listing the names imports no resolver.
 """
 
 from __future__ import annotations
@@ -10,25 +11,20 @@ from collections.abc import Callable
 
 from app.control.resolvers.base import Resolver, ResolverInput, ResolverResult
 from app.control.resolvers.criteria import CRITERIA, SelectionCriterion
-from app.control.resolvers.dls import DampedLeastSquaresResolver
-from app.control.resolvers.nullspace import NullSpaceResolver
-from app.control.resolvers.pinv import PinvResolver, WeightedPinvResolver
-from app.control.resolvers.seed import SeedResolver
-from app.control.resolvers.wln import WeightedLeastNormResolver
 from app.core.registry import Registry
 
 RESOLVERS: Registry[Callable[[], Resolver]] = Registry("resolver")
-RESOLVERS.register("seed", SeedResolver)  # smallest max |qd| (the dissertation's criterion)
-RESOLVERS.register("seed-norm", lambda: SeedResolver("norm"))
-RESOLVERS.register("seed-limits", lambda: SeedResolver("limits"))
-RESOLVERS.register("seed-manip", lambda: SeedResolver("manipulability"))
-RESOLVERS.register("seed-mix", lambda: SeedResolver("weighted"))
-RESOLVERS.register("pinv", PinvResolver)
-RESOLVERS.register("wpinv", WeightedPinvResolver)
-RESOLVERS.register("dls", DampedLeastSquaresResolver)
-RESOLVERS.register("wln", WeightedLeastNormResolver)
-RESOLVERS.register("nullspace-limits", lambda: NullSpaceResolver("limits"))
-RESOLVERS.register("nullspace-manip", lambda: NullSpaceResolver("manipulability"))
+RESOLVERS.register("seed", "app.control.resolvers.seed:SeedResolver")  # smallest max |qd| (the dissertation's)
+RESOLVERS.register("seed-norm", "app.control.resolvers.seed:SeedResolver", "norm")
+RESOLVERS.register("seed-limits", "app.control.resolvers.seed:SeedResolver", "limits")
+RESOLVERS.register("seed-manip", "app.control.resolvers.seed:SeedResolver", "manipulability")
+RESOLVERS.register("seed-mix", "app.control.resolvers.seed:SeedResolver", "weighted")
+RESOLVERS.register("pinv", "app.control.resolvers.pinv:PinvResolver")
+RESOLVERS.register("wpinv", "app.control.resolvers.pinv:WeightedPinvResolver")
+RESOLVERS.register("dls", "app.control.resolvers.dls:DampedLeastSquaresResolver")
+RESOLVERS.register("wln", "app.control.resolvers.wln:WeightedLeastNormResolver")
+RESOLVERS.register("nullspace-limits", "app.control.resolvers.nullspace:NullSpaceResolver", "limits")
+RESOLVERS.register("nullspace-manip", "app.control.resolvers.nullspace:NullSpaceResolver", "manipulability")
 
 
 def make_resolver(name: str) -> Resolver:

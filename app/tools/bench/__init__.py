@@ -1,22 +1,20 @@
-"""Benchmarks by name: ``python main.py bench NAME [options]``. Each module defines ``main(argv) -> int``."""
+"""Benchmarks by name: ``python main.py bench NAME [options]``. Each entry is a lazy ``main(argv) -> int``."""
 
 from __future__ import annotations
 
-import importlib
+from collections.abc import Callable
 
-from app.core.errors import UnknownNameError
+from app.core.registry import Registry
 
-BENCH_MODULES: dict[str, str] = {
-    "core": "app.tools.bench.core",
-    "resolvers": "app.tools.bench.resolvers",
-    "hydraulics": "app.tools.bench.hydraulics",
-    "worlds": "app.tools.bench.worlds",
-    "feedback": "app.tools.bench.feedback",
-}
+BENCHMARKS: Registry[Callable[[list[str]], int]] = Registry("benchmark", {
+    "core": "app.tools.bench.core:main",
+    "resolvers": "app.tools.bench.resolvers:main",
+    "hydraulics": "app.tools.bench.hydraulics:main",
+    "worlds": "app.tools.bench.worlds:main",
+    "feedback": "app.tools.bench.feedback:main",
+})
 
 
 def run_bench(name: str, argv: list[str]) -> int:
-    """Run the benchmark ``name`` with its own options ``argv``."""
-    if name not in BENCH_MODULES:
-        raise UnknownNameError("benchmark", name, BENCH_MODULES)
-    return int(importlib.import_module(BENCH_MODULES[name]).main(argv))
+    """Run the benchmark ``name`` with its own options ``argv`` (UnknownNameError lists the valid names)."""
+    return int(BENCHMARKS.get(name)(argv))
