@@ -14,21 +14,24 @@ Contract, checked for every registered driver by ``tests/test_driver_conformance
 5. Optional: ``raw_state() -> dict[str, float]``, the device inputs as read, recorded under
    ``/input/<driver>/<name>``; ``counters() -> dict[str, int]``, validation counters merged into the metrics.
 
-Plugins register a :class:`DriverPlugin` in ``drivers/__init__.py``'s ``DRIVER_MODULES`` by name.
+Plugins register a :class:`DriverPlugin` in ``drivers/__init__.py``'s ``DRIVER_MODULES`` by name. The module
+holding ``PLUGIN`` stays light (it is imported for ``--help`` and flag parsing): it declares the driver's settings
+class (``config_class``, whose fields are its flags; :mod:`app.core.settings`) and a factory that imports the
+driver itself.
 """
 
 from __future__ import annotations
 
-import argparse
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from enum import StrEnum
 
 import numpy as np
 
 from app.core.command import OperatorCommand
 from app.core.observation import Observation, Waypoint
+from app.core.settings import resolve_config
 
 
 class HealthState(StrEnum):
@@ -57,7 +60,7 @@ class DriverContext:
         lower, upper: joint limits [rad], shape (n,).
         home: home pose [rad], shape (n,).
         waypoints: the world's plan for the scripted operator (may be empty).
-        args: the parsed CLI namespace, for driver-specific flags.
+        config: the driver's settings (an instance of its plugin's ``config_class``; None: the defaults).
     """
 
     joint_names: tuple[str, ...]
@@ -65,7 +68,7 @@ class DriverContext:
     upper: np.ndarray
     home: np.ndarray
     waypoints: tuple[Waypoint, ...] = ()
-    args: argparse.Namespace = field(default_factory=argparse.Namespace)
+    config: object | None = None
 
 
 class Driver(ABC):
@@ -101,9 +104,22 @@ class Driver(ABC):
 
 @dataclass(frozen=True)
 class DriverPlugin:
-    """A registered driver: its name, a one-line summary, a factory and optional CLI flags."""
+    """A registered driver.
+
+    Attributes:
+        name, summary: the ``--driver`` name and a one-line description.
+        create: factory; its context's ``config`` is already an instance of ``config_class`` (see :meth:`make`).
+        config_class: the driver's frozen settings dataclass (its fields declare the flags), or None.
+        emulator: ``"module:function"`` of a device emulator, ``main(argv) -> int``, run by
+            ``python main.py emulate NAME`` (the driver's name with dashes), or None.
+    """
 
     name: str
     summary: str
     create: Callable[[DriverContext], Driver]
-    add_arguments: Callable[[argparse.ArgumentParser], None] | None = None
+    config_class: type | None = None
+    emulator: str | None = None
+
+    def make(self, ctx: DriverContext) -> Driver:
+        """The driver for ``ctx``, whose ``config`` may be None (the defaults); ConfigError for a foreign one."""
+        return self.create(replace(ctx, config=resolve_config("driver", self.name, self.config_class, ctx.config)))

@@ -8,7 +8,6 @@ Key state is tracked from the event queue (so posted events drive it in headless
 
 from __future__ import annotations
 
-import argparse
 import os
 
 from app.core.command import Frame, Gripper, OperatorCommand
@@ -115,10 +114,6 @@ class KeyboardDriver(Driver):
 
 def _create(ctx: DriverContext) -> KeyboardDriver:
     return KeyboardDriver()
-
-
-def _add_arguments(parser: argparse.ArgumentParser) -> None:
-    return None
 
 
 PLUGIN = DriverPlugin(name="keyboard", summary="keyboard jogging in a pygame window", create=_create)

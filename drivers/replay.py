@@ -11,17 +11,27 @@ health states and ``finished`` after the last entry, so the session ends where t
 
 from __future__ import annotations
 
-import argparse
 import bisect
+from dataclasses import dataclass
 from pathlib import Path
 
 from app.core.command import Mode, OperatorCommand
 from app.core.command_log import CommandLog, read_log
 from app.core.errors import ConfigError
 from app.core.observation import Observation
+from app.core.settings import Settings, setting
 from drivers.base import Driver, DriverContext, DriverPlugin, Health, HealthState
 
 TIME_TOLERANCE_S = 1e-9  # [s] a tick matches a recorded entry this close to it
+
+
+@dataclass(frozen=True)
+class ReplayConfig(Settings):
+    """Which recorded command stream to replay."""
+
+    TITLE = "replay driver"
+    replay_from: Path | None = setting(None, "--replay-from", "command log to replay: the .commands.jsonl a "
+                                       "recorded session wrote, or its .rrd")
 
 
 class ReplayDriver(Driver):
@@ -76,17 +86,11 @@ class ReplayDriver(Driver):
 
 
 def _create(ctx: DriverContext) -> ReplayDriver:
-    path = getattr(ctx.args, "replay_from", None)
+    path = ctx.config.replay_from
     if path is None:
         raise ConfigError("--driver replay needs --replay-from FILE (a .commands.jsonl, or the .rrd it sits next to)")
     return ReplayDriver(read_log(Path(path)), len(ctx.joint_names))
 
 
-def _add_arguments(parser: argparse.ArgumentParser) -> None:
-    g = parser.add_argument_group("replay driver")
-    g.add_argument("--replay-from", type=Path, default=None, metavar="FILE",
-                   help="command log to replay: the .commands.jsonl a recorded session wrote, or its .rrd")
-
-
 PLUGIN = DriverPlugin(name="replay", summary="replays a recorded session's operator commands",
-                      create=_create, add_arguments=_add_arguments)
+                      create=_create, config_class=ReplayConfig)

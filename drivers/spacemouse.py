@@ -17,7 +17,6 @@ The device only reports while the cap moves (or is held off centre), so a deflec
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -25,6 +24,7 @@ from typing import Protocol
 from app.core.command import Frame, Gripper, OperatorCommand
 from app.core.errors import ConfigError, DriverError
 from app.core.observation import Observation
+from app.core.settings import Settings, setting
 from drivers.base import Driver, DriverContext, DriverPlugin, Health, HealthState
 
 VENDOR_LOGITECH, VENDOR_3DCONNEXION = 0x046D, 0x256F  # 3Dconnexion devices use both USB vendor ids
@@ -79,7 +79,7 @@ def parse_report(report: Sequence[int], state: RawState) -> RawState:
 
 
 @dataclass(frozen=True)
-class SpaceMouseConfig:
+class SpaceMouseConfig(Settings):
     """Scaling and bindings.
 
     Attributes:
@@ -91,25 +91,27 @@ class SpaceMouseConfig:
         deadman_bit, gripper_bit: button bits of the dead-man (held) and the gripper toggle.
     """
 
-    signs: tuple[float, ...] = DEFAULT_SIGNS
-    full_scale: float = 350.0
-    deadband: float = 0.05
-    speed_scale: float = 0.5
-    frame: Frame = Frame.BASE
-    deadman_bit: int = 0
-    gripper_bit: int = 1
+    TITLE = "spacemouse driver"
+    signs: tuple[float, ...] = setting(DEFAULT_SIGNS, "--spacemouse-signs", "per-axis signs (1 or -1) from the "
+                                       "device axes to the task axes x,y,z,rx,ry,rz (default 1,-1,-1,1,-1,-1: push "
+                                       "away = forward, lift = up)", metavar="SX,SY,SZ,SRX,SRY,SRZ")
+    full_scale: float = setting(350.0, "--spacemouse-full-scale", "device counts meaning full deflection",
+                                unit="counts", gt=0, le=32768, metavar="COUNTS")
+    deadband: float = setting(0.05, "--spacemouse-deadband", "normalised deflection read as zero", ge=0, lt=1,
+                              metavar="FRACTION")
+    speed_scale: float = setting(0.5, "--spacemouse-speed", "speed scale in (0, 1] times --max-linear / "
+                                 "--max-angular", gt=0, le=1, metavar="SCALE")
+    frame: Frame = setting(Frame.BASE, "--spacemouse-frame", "frame of the twist",
+                           choices=tuple(f.value for f in Frame))
+    deadman_bit: int = setting(0, help="button bit of the dead-man", ge=0, le=63)
+    gripper_bit: int = setting(1, help="button bit of the gripper toggle", ge=0, le=63)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if len(self.signs) != 6 or any(s not in (1.0, -1.0) for s in self.signs):
-            raise ConfigError(f"spacemouse signs must be six values of 1 or -1 (x,y,z,rx,ry,rz), got {self.signs}")
-        if not self.full_scale > 0:
-            raise ConfigError(f"spacemouse full_scale must be > 0 counts, got {self.full_scale}")
-        if not 0.0 <= self.deadband < 1.0:
-            raise ConfigError(f"spacemouse deadband must lie in [0, 1), got {self.deadband}")
-        if not 0.0 < self.speed_scale <= 1.0:
-            raise ConfigError(f"spacemouse speed scale must lie in (0, 1], got {self.speed_scale}")
-        if self.deadman_bit == self.gripper_bit or min(self.deadman_bit, self.gripper_bit) < 0:
-            raise ConfigError("spacemouse dead-man and gripper must be two different button bits >= 0")
+            raise ConfigError(f"--spacemouse-signs must be six values of 1 or -1 (x,y,z,rx,ry,rz), got {self.signs}")
+        if self.deadman_bit == self.gripper_bit:
+            raise ConfigError("spacemouse dead-man and gripper must be two different button bits")
 
     def twist(self, counts: Sequence[int]) -> tuple[float, ...]:
         """Normalised task twist, shape (6,), in [-1, 1] from device counts, shape (6,)."""
@@ -217,39 +219,9 @@ class SpaceMouseDriver(Driver):
                                frame=cfg.frame, gripper=self.gripper, speed_scale=cfg.speed_scale, source=self.name)
 
 
-def _signs(text: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected six comma-separated signs like 1,-1,-1,1,-1,-1, got {text!r}") \
-            from None
-
-
 def _create(ctx: DriverContext) -> SpaceMouseDriver:
-    a = ctx.args
-    frame = getattr(a, "spacemouse_frame", "base")
-    if frame not in {f.value for f in Frame}:
-        raise ConfigError(f"--spacemouse-frame must be one of: {', '.join(f.value for f in Frame)}; got {frame!r}")
-    return SpaceMouseDriver(SpaceMouseConfig(
-        signs=getattr(a, "spacemouse_signs", DEFAULT_SIGNS), full_scale=getattr(a, "spacemouse_full_scale", 350.0),
-        deadband=getattr(a, "spacemouse_deadband", 0.05), speed_scale=getattr(a, "spacemouse_speed", 0.5),
-        frame=Frame(frame)))
-
-
-def _add_arguments(parser: argparse.ArgumentParser) -> None:
-    g = parser.add_argument_group("spacemouse driver")
-    g.add_argument("--spacemouse-signs", type=_signs, default=DEFAULT_SIGNS, metavar="SX,SY,SZ,SRX,SRY,SRZ",
-                   help="per-axis signs (1 or -1) from the device axes to the task axes x,y,z,rx,ry,rz "
-                   "(default 1,-1,-1,1,-1,-1: push away = forward, lift = up)")
-    g.add_argument("--spacemouse-full-scale", type=float, default=350.0, metavar="COUNTS",
-                   help="device counts meaning full deflection (default 350)")
-    g.add_argument("--spacemouse-deadband", type=float, default=0.05, metavar="FRACTION",
-                   help="normalised deflection read as zero (default 0.05)")
-    g.add_argument("--spacemouse-speed", type=float, default=0.5, metavar="SCALE",
-                   help="speed scale in (0, 1] times --max-linear / --max-angular (default 0.5)")
-    g.add_argument("--spacemouse-frame", choices=[f.value for f in Frame], default="base",
-                   help="frame of the twist (default base)")
+    return SpaceMouseDriver(ctx.config)
 
 
 PLUGIN = DriverPlugin(name="spacemouse", summary="3Dconnexion SpaceMouse through hidapi (left button: dead-man)",
-                      create=_create, add_arguments=_add_arguments)
+                      create=_create, config_class=SpaceMouseConfig)

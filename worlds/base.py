@@ -14,19 +14,26 @@ Contract, checked for every registered world by ``tests/test_world_conformance.p
 
 A world that needs other Bullet settings (sub-steps for stiff contact stacks, solver iterations) sets them in
 ``build`` with ``sim.client.setPhysicsEngineParameter(numSubSteps=..., numSolverIterations=...)``.
+
+Plugins register a :class:`WorldPlugin` in ``worlds/__init__.py``'s ``WORLD_MODULES``. The module holding
+``PLUGIN`` stays light (no pybullet: it is imported for ``--help`` and flag parsing): it declares the world's
+settings class (``config_class``, whose fields are its flags) and a factory that imports the world itself.
 """
 
 from __future__ import annotations
 
-import argparse
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-from app.core.observation import Waypoint
-from app.robot.physics import Sim
-from app.robot.robot_model import Pose
-from worlds.primitives import Shape
+from app.core.settings import resolve_config
+
+if TYPE_CHECKING:  # annotations only: this module is imported by light plugin modules
+    from app.core.observation import Waypoint
+    from app.robot.physics import Sim
+    from app.robot.robot_model import Pose
+    from worlds.primitives import Shape
 
 
 @dataclass(frozen=True)
@@ -94,10 +101,19 @@ class World(ABC):
 
 @dataclass(frozen=True)
 class WorldPlugin:
-    """A registered world: name, one-line summary, factory (from the parsed CLI namespace, or None for the
-    defaults) and optional world-specific CLI flags (names unique across worlds)."""
+    """A registered world.
+
+    Attributes:
+        name, summary: the ``--world`` name and a one-line description.
+        create: factory taking the world's settings (an instance of ``config_class``, or None without one).
+        config_class: the world's frozen settings dataclass (its fields declare the flags), or None.
+    """
 
     name: str
     summary: str
-    create: Callable[..., World]
-    add_arguments: Callable[[argparse.ArgumentParser], None] | None = None
+    create: Callable[[object | None], World]
+    config_class: type | None = None
+
+    def make(self, config: object | None = None) -> World:
+        """The world with ``config`` (None: the defaults); ConfigError for another settings class."""
+        return self.create(resolve_config("world", self.name, self.config_class, config))

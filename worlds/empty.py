@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import pinocchio as pin
 
 from app.core.observation import Waypoint
-from app.robot.physics import Sim
-from app.robot.robot_model import Pose
 from worlds.base import TaskStatus, World, WorldPlugin
+
+if TYPE_CHECKING:
+    from app.robot.physics import Sim
+    from app.robot.robot_model import Pose
 
 # Offsets [m] from the home tool position, with a rotation [rad] about world z, x, then back home.
 TOUR: tuple[tuple[str, tuple[float, float, float], tuple[float, float, float]], ...] = (
@@ -36,6 +39,8 @@ class EmptyWorld(World):
         return TaskStatus(progress=0.0, success=False, phase="free")
 
     def plan(self, tool_home: Pose) -> list[Waypoint]:
+        import pinocchio as pin  # here, not at the top: this module is also the light plugin entry (--help)
+
         out = []
         for label, offset, rotvec in TOUR:
             rot = pin.exp3(np.array(rotvec)) @ tool_home.rotation
@@ -45,4 +50,4 @@ class EmptyWorld(World):
 
 
 PLUGIN = WorldPlugin(name="empty", summary="floor, base and arm; a tour of offsets from home",
-                     create=lambda args=None: EmptyWorld())
+                     create=lambda config: EmptyWorld())

@@ -9,28 +9,14 @@ waypoint's gripper request and waits ``dwell_s``; after the last one it reports 
 
 from __future__ import annotations
 
-import argparse
-from dataclasses import dataclass
-
 import numpy as np
 
 from app.core.command import Frame, Gripper, OperatorCommand
 from app.core.errors import ConfigError
 from app.core.observation import Observation, Waypoint
 from app.robot.robot_model import rotation_error
-from drivers.base import Driver, DriverContext, DriverPlugin, Health, HealthState
-
-
-@dataclass(frozen=True)
-class ScriptedConfig:
-    """Scripted operator settings: error [m] and [rad] at which the stick is fully deflected."""
-
-    full_stick_at_m: float = 0.10
-    full_stick_at_rad: float = 0.25
-
-    def __post_init__(self) -> None:
-        if not (self.full_stick_at_m > 0 and self.full_stick_at_rad > 0):
-            raise ConfigError("scripted: full_stick_at_m and full_stick_at_rad must be > 0")
+from drivers.base import Driver, Health, HealthState
+from drivers.scripted.config import ScriptedConfig
 
 
 class ScriptedDriver(Driver):
@@ -91,22 +77,3 @@ class ScriptedDriver(Driver):
             stick /= peak
         return OperatorCommand(timestamp_s=now_s, enable=True, twist=tuple(stick), frame=Frame.BASE,
                                gripper=self._gripper, speed_scale=wp.speed_scale, source=self.name)
-
-
-def _create(ctx: DriverContext) -> ScriptedDriver:
-    args = ctx.args
-    cfg = ScriptedConfig(full_stick_at_m=getattr(args, "scripted_full_stick_m", 0.10),
-                         full_stick_at_rad=getattr(args, "scripted_full_stick_rad", 0.25))
-    return ScriptedDriver(list(ctx.waypoints), cfg)
-
-
-def _add_arguments(parser: argparse.ArgumentParser) -> None:
-    g = parser.add_argument_group("scripted driver")
-    g.add_argument("--scripted-full-stick-m", type=float, default=0.10, metavar="M",
-                   help="position error [m] at which the scripted operator deflects the stick fully (default 0.10)")
-    g.add_argument("--scripted-full-stick-rad", type=float, default=0.25, metavar="RAD",
-                   help="orientation error [rad] for full deflection (default 0.25)")
-
-
-PLUGIN = DriverPlugin(name="scripted", summary="virtual operator driving the world's waypoint plan",
-                      create=_create, add_arguments=_add_arguments)

@@ -18,8 +18,8 @@ import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
-from app.core.errors import ConfigError
 from worlds.base import WorldBody
+from worlds.hoist_chain.config import LinkGeometry
 from worlds.primitives import IDENTITY_QUAT, Shape, mass_properties, quat_about
 
 LINK_RGBA = (0.55, 0.36, 0.2, 1.0)
@@ -30,47 +30,14 @@ LINK_DAMPING = 0.5  # [1/s] Bullet's velocity damping of a free link (the rattle
 JOINT_DAMPING_NMS = 50.0  # [N m s/rad] viscous damping of each link-to-link axis of the simple model
 
 
-@dataclass(frozen=True)
-class LinkGeometry:
-    """Outer length and width of one link and its bar diameter [m]."""
-
-    length_m: float = 0.50
-    width_m: float = 0.26
-    bar_diameter_m: float = 0.06
-
-    def __post_init__(self) -> None:
-        d, w, length = self.bar_diameter_m, self.width_m, self.length_m
-        if not (d > 0 and w - 2 * d >= 1.5 * d and length - 2 * d >= w - 2 * d):
-            raise ConfigError(f"chain link {length} x {w} m with {d} m bars: the opening (width - 2 bars) must be "
-                              "at least 1.5 bar diameters and no wider than it is long")
-
-    @property
-    def radius_m(self) -> float:
-        return self.bar_diameter_m / 2.0
-
-    @property
-    def pitch_m(self) -> float:
-        """Centre distance of two links hanging taut [m]."""
-        return self.length_m - 2.0 * self.bar_diameter_m
-
-    @property
-    def side_offset_m(self) -> float:
-        """Distance of a side bar's centreline from the link axis [m]."""
-        return self.width_m / 2.0 - self.radius_m
-
-    @property
-    def end_offset_m(self) -> float:
-        """Height of the end bars' centrelines above/below the link centre [m]."""
-        return self.length_m / 2.0 - self.radius_m
-
-    def shapes(self, marked: bool = False) -> list[Shape]:
-        """The ring's four capsules in the link's centre frame (plane y-z); ``marked`` paints one side bar red."""
-        r, s, e = self.radius_m, self.side_offset_m, self.end_offset_m
-        across = quat_about((1, 0, 0), math.pi / 2)  # capsule z axis -> y
-        return [Shape("capsule", (r, 2 * e), (0.0, -s, 0.0), IDENTITY_QUAT, MARK_RGBA if marked else LINK_RGBA),
-                Shape("capsule", (r, 2 * e), (0.0, s, 0.0), IDENTITY_QUAT, LINK_RGBA),
-                Shape("capsule", (r, 2 * s), (0.0, 0.0, e), across, LINK_RGBA),
-                Shape("capsule", (r, 2 * s), (0.0, 0.0, -e), across, LINK_RGBA)]
+def link_shapes(geometry: LinkGeometry, marked: bool = False) -> list[Shape]:
+    """A link's four capsules in its centre frame (plane y-z); ``marked`` paints one side bar red."""
+    r, s, e = geometry.radius_m, geometry.side_offset_m, geometry.end_offset_m
+    across = quat_about((1, 0, 0), math.pi / 2)  # capsule z axis -> y
+    return [Shape("capsule", (r, 2 * e), (0.0, -s, 0.0), IDENTITY_QUAT, MARK_RGBA if marked else LINK_RGBA),
+            Shape("capsule", (r, 2 * e), (0.0, s, 0.0), IDENTITY_QUAT, LINK_RGBA),
+            Shape("capsule", (r, 2 * s), (0.0, 0.0, e), across, LINK_RGBA),
+            Shape("capsule", (r, 2 * s), (0.0, 0.0, -e), across, LINK_RGBA)]
 
 
 def shackle_shapes(geometry: LinkGeometry) -> list[Shape]:
@@ -114,7 +81,7 @@ class ChainModel(ABC):
         self.geometry = geometry
         self.link_mass_kg = link_mass_kg
         self.swivel_friction_nm = swivel_friction_nm
-        self.link_shapes = [tuple(geometry.shapes(marked=(i == 0))) for i in range(2)]
+        self.link_shapes = [tuple(link_shapes(geometry, marked=(i == 0))) for i in range(2)]
         self.hook_shapes = tuple(shackle_shapes(geometry))
         _, inertia = mass_properties(self.link_shapes[1], link_mass_kg)
         self.link_inertia = list(np.diag(inertia))  # (3,) [kg m^2], principal axes = link axes

@@ -17,7 +17,7 @@ from worlds.hoist_chain.chain import ChainModel
 from worlds.primitives import quat_matrices
 
 if TYPE_CHECKING:
-    from worlds.hoist_chain import ChainConfig
+    from worlds.hoist_chain.config import ChainConfig
 
 
 TOUCH_M = 0.001  # [m] contact points at most this far apart count as touching

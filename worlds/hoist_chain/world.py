@@ -1,4 +1,4 @@
-"""``--world hoist_chain``: rotate a lower hoist chain's bottom link 180 degrees in a trunnion clevis.
+"""The hoist chain world (``--world hoist_chain``): rotate a lower hoist chain's bottom link 180 degrees.
 
 Layout: a trunnion wall 0.25 m behind the chain axis carries a clevis, two vertical plates projecting from the
 wall with a ``slot`` between them (bar diameter + 2 x ``slot_clearance_m``) and a slot floor. The chain
@@ -18,18 +18,16 @@ nothing of the arm has touched the chain for ``settle_s``.
 
 from __future__ import annotations
 
-import argparse
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from app.core.errors import ConfigError
 from app.core.observation import Waypoint
 from app.robot.physics import Sim
 from app.robot.robot_model import Pose
-from worlds.base import TaskStatus, World, WorldBody, WorldPlugin
-from worlds.hoist_chain.chain import ChainLayout, ChainModel, LinkGeometry
+from worlds.base import TaskStatus, World, WorldBody
+from worlds.hoist_chain.chain import ChainLayout, ChainModel
+from worlds.hoist_chain.config import ChainConfig
 from worlds.hoist_chain.models import CHAIN_MODELS
 from worlds.hoist_chain.plan import rotation_plan
 from worlds.hoist_chain.task import ChainTask
@@ -42,51 +40,6 @@ PLATE_THICKNESS_M = 0.05  # [m]
 STEEL_RGBA = (0.45, 0.47, 0.5, 1.0)
 WALL_RGBA = (0.35, 0.38, 0.42, 1.0)
 GRAVITY = 9.81  # [m/s^2]
-
-
-@dataclass(frozen=True)
-class ChainConfig:
-    """Hoist chain world settings (SI units).
-
-    Attributes:
-        model: "collision" or "simple" (see worlds/hoist_chain/chain.py).
-        mass_kg: whole chain [kg] (the seed's lower hoist chains weigh 680 kg).
-        links: number of links.
-        link: link geometry (outer length, width, bar diameter [m]).
-        slot_clearance_m: clearance each side of the link's bar in the clevis slot [m].
-        seat_depth_m: how deep the seated link's lowest point is below the plates' top [m].
-        crane_stiffness_n_m: the hoist's centring spring [N/m] around the seated height.
-        swivel_friction_nm: Coulomb friction of the hook swivel [N m].
-        substeps: Bullet sub-steps per physics step (0: none).
-        solver_iterations: Bullet constraint solver iterations per (sub-)step (PyBullet's default is 50).
-        rotation_tol_deg, min_depth_m, settle_s: success tolerances (module docstring).
-    """
-
-    model: str = "collision"
-    mass_kg: float = 680.0
-    links: int = 7
-    link: LinkGeometry = field(default_factory=LinkGeometry)
-    slot_clearance_m: float = 0.02
-    seat_depth_m: float = 0.10
-    crane_stiffness_n_m: float = 1000.0
-    swivel_friction_nm: float = 10.0
-    substeps: int = 0
-    solver_iterations: int = 20
-    rotation_tol_deg: float = 10.0
-    min_depth_m: float = 0.05
-    settle_s: float = 0.5
-
-    def __post_init__(self) -> None:
-        if self.model not in CHAIN_MODELS:
-            raise ConfigError(f"--chain {self.model!r} is not one of: {', '.join(CHAIN_MODELS)}")
-        if not (self.mass_kg > 0 and 2 <= self.links <= 30):
-            raise ConfigError(f"chain mass must be > 0 kg and links in 2..30 (got {self.mass_kg} kg, {self.links})")
-        if not 0 < self.min_depth_m < self.seat_depth_m < self.link.length_m / 3:
-            raise ConfigError(f"need 0 < min_depth_m ({self.min_depth_m}) < seat_depth_m ({self.seat_depth_m}) "
-                              f"< a third of the link length ({self.link.length_m / 3:.3f}) [m]")
-        if not (self.slot_clearance_m > 0 and self.crane_stiffness_n_m > 0 and self.substeps >= 0
-                and self.solver_iterations >= 1):
-            raise ConfigError("slot clearance and crane stiffness must be > 0, substeps >= 0, solver iterations >= 1")
 
 
 class HoistChainWorld(World):
@@ -165,36 +118,3 @@ class HoistChainWorld(World):
         return [WorldBody("trunnion_wall", self.wall, -1, tuple(self.wall_shapes), static=True),
                 WorldBody("clevis", self.clevis, -1, tuple(self.clevis_shapes), static=True),
                 *self.chain.bodies()]
-
-
-def _create(args: argparse.Namespace | None = None) -> HoistChainWorld:
-    d = ChainConfig()
-    geometry = LinkGeometry(getattr(args, "link_length", d.link.length_m), getattr(args, "link_width", d.link.width_m),
-                            getattr(args, "link_bar", d.link.bar_diameter_m))
-    return HoistChainWorld(ChainConfig(model=getattr(args, "chain", d.model),
-                                       mass_kg=getattr(args, "chain_mass", d.mass_kg),
-                                       links=getattr(args, "chain_links", d.links), link=geometry,
-                                       substeps=getattr(args, "chain_substeps", d.substeps)))
-
-
-def _add_arguments(parser: argparse.ArgumentParser) -> None:
-    d = ChainConfig()
-    g = parser.add_argument_group("hoist_chain world")
-    g.add_argument("--chain", default=d.model, choices=sorted(CHAIN_MODELS),
-                   help="chain model: interlocked rigid links with self-collision (collision, default) or "
-                   "links on two revolute axes each (simple)")
-    g.add_argument("--chain-mass", type=float, default=d.mass_kg, metavar="KG",
-                   help=f"whole chain mass [kg] (default {d.mass_kg:g}, the seed's lower hoist chain)")
-    g.add_argument("--chain-links", type=int, default=d.links, metavar="N", help=f"links (default {d.links})")
-    g.add_argument("--link-length", type=float, default=d.link.length_m, metavar="M",
-                   help=f"outer link length [m] (default {d.link.length_m})")
-    g.add_argument("--link-width", type=float, default=d.link.width_m, metavar="M",
-                   help=f"outer link width [m] (default {d.link.width_m})")
-    g.add_argument("--link-bar", type=float, default=d.link.bar_diameter_m, metavar="M",
-                   help=f"link bar diameter [m] (default {d.link.bar_diameter_m})")
-    g.add_argument("--chain-substeps", type=int, default=d.substeps, metavar="N",
-                   help=f"Bullet sub-steps per physics step in this world (default {d.substeps})")
-
-
-PLUGIN = WorldPlugin(name="hoist_chain", summary="rotate a 680 kg hoist chain's bottom link 180 deg in a clevis",
-                     create=_create, add_arguments=_add_arguments)

@@ -1,4 +1,4 @@
-"""``--world pin_place``: pick up a 6-inch drag pin and insert it through a double clevis on a wall.
+"""The pin placement world (``--world pin_place``): pick up a 6-inch drag pin and insert it through a double clevis.
 
 Layout (world frame, +y forward from the arm): a platform to the arm's right carries the pin lying along +y in
 two low chocks on a cradle under its front part (its tail overhangs, free for the fingers). Ahead, a vertical
@@ -16,7 +16,6 @@ hole axis and within ``offset_tol_m`` of it at both outer plate faces, and the a
 
 from __future__ import annotations
 
-import argparse
 import math
 from dataclasses import dataclass
 
@@ -24,17 +23,16 @@ import numpy as np
 import pybullet
 
 from app.core.command import Gripper
-from app.core.errors import ConfigError
 from app.core.observation import Waypoint
 from app.robot.physics import Sim
 from app.robot.robot_model import Pose
-from worlds.base import TaskStatus, World, WorldBody, WorldPlugin
+from worlds.base import TaskStatus, World, WorldBody
+from worlds.pin_place.config import PLATE_APOTHEM_M, PinConfig
 from worlds.primitives import STEEL_KG_M3, Shape, create_body, holed_plate, quat_about, transformed
 
 HOLE_AXIS = (1.322, 1.25)  # [m] (x, z) of the clevis hole axis, straight ahead of the tool's home position
 FRONT_Y = 1.95  # [m] front face of the front plate
 WALL_STANDOFF_M = 0.20  # [m] back plate to wall face
-PLATE_APOTHEM_M = 0.20  # [m]
 PIN_START = (1.80, 1.35)  # [m] (x, y of the tail) of the pin on the platform
 PLATFORM_TOP_Z = 0.70  # [m]
 CRADLE_H_M = 0.06  # [m] the block the pin rests on; the fingers reach below the pin's axis beside it
@@ -49,40 +47,9 @@ TOUCH_M = 0.001  # [m] contact points at most this far apart count as touching
 SOLVER_ITERATIONS = 20  # Bullet solver iterations (PyBullet's 50 cost 20 % more here and change nothing)
 
 
-@dataclass(frozen=True)
-class PinConfig:
-    """Pin and clevis settings [m] and the success tolerances.
-
-    Defaults: the seed's 6-inch (152 mm) drag pin, 0.60 m long, solid steel (85 kg); 6 mm diametral hole
-    clearance; 50 mm plates 150 mm apart; 3 degrees and 5 mm alignment; 0.5 s settle after release.
-    """
-
-    pin_diameter_m: float = 0.152
-    pin_length_m: float = 0.60
-    hole_clearance_m: float = 0.006
-    plate_thickness_m: float = 0.05
-    plate_gap_m: float = 0.15
-    angle_tol_deg: float = 3.0
-    offset_tol_m: float = 0.005
-    settle_s: float = 0.5
-
-    def __post_init__(self) -> None:
-        d, length = self.pin_diameter_m, self.pin_length_m
-        if not (0.05 <= d <= 0.21):
-            raise ConfigError(f"--pin-diameter {d} m: the gripper opens 0.04..0.24 m; use 0.05..0.21 m")
-        through = 2 * self.plate_thickness_m + self.plate_gap_m
-        if not (self.plate_thickness_m > 0 and self.plate_gap_m > 0 and self.hole_clearance_m > 0):
-            raise ConfigError("plate thickness, plate gap and hole clearance must be > 0 [m]")
-        if length < through + 0.30:
-            raise ConfigError(f"--pin-length {length} m must exceed the clevis ({through:.3f} m) by 0.30 m so "
-                              "the gripper can hold it outside the front plate")
-        if d / 2 + self.hole_clearance_m / 2 >= PLATE_APOTHEM_M - 0.03:
-            raise ConfigError("the hole does not fit the 0.20 m clevis plates; choose a smaller pin or clearance")
-
-    @property
-    def mass_kg(self) -> float:
-        """Solid steel pin [kg]."""
-        return STEEL_KG_M3 * pin_shapes(self)[0].volume()
+def pin_mass_kg(c: PinConfig) -> float:
+    """Solid steel pin [kg]."""
+    return STEEL_KG_M3 * pin_shapes(c)[0].volume()
 
 
 def pin_shapes(c: PinConfig) -> list[Shape]:
@@ -152,7 +119,7 @@ class PinPlaceWorld(World):
         self.client, self.arm_id = sim.client, sim.arm_id
         self.static = {name: (create_body(sim.client, shapes, 0.0, (0, 0, 0), friction=0.3), shapes)
                        for name, shapes in self._static_shapes().items()}
-        self.pin = create_body(sim.client, self.pin_shapes, self.config.mass_kg, (0, 0, 1), ALONG_Y, friction=0.3)
+        self.pin = create_body(sim.client, self.pin_shapes, pin_mass_kg(self.config), (0, 0, 1), ALONG_Y, friction=0.3)
         # solve only touching contacts: in a hole with millimetres of clearance every flat is within Bullet's
         # 2 cm contact margin, and solving those idle points cost as much as the rest of the world
         sim.client.changeDynamics(self.pin, -1, contactProcessingThreshold=0.0)
@@ -238,27 +205,3 @@ class PinPlaceWorld(World):
     def bodies(self) -> list[WorldBody]:
         out = [WorldBody(name, body, -1, tuple(shapes), static=True) for name, (body, shapes) in self.static.items()]
         return [*out, WorldBody("pin", self.pin, -1, tuple(self.pin_shapes), graspable=True)]
-
-
-def _create(args: argparse.Namespace | None = None) -> PinPlaceWorld:
-    d = PinConfig()
-    return PinPlaceWorld(PinConfig(pin_diameter_m=getattr(args, "pin_diameter", d.pin_diameter_m),
-                                   pin_length_m=getattr(args, "pin_length", d.pin_length_m),
-                                   hole_clearance_m=getattr(args, "hole_clearance", d.hole_clearance_m),
-                                   plate_thickness_m=getattr(args, "plate_thickness", d.plate_thickness_m),
-                                   plate_gap_m=getattr(args, "plate_gap", d.plate_gap_m)))
-
-
-def _add_arguments(parser: argparse.ArgumentParser) -> None:
-    d = PinConfig()
-    g = parser.add_argument_group("pin_place world")
-    for flag, value, text in (("--pin-diameter", d.pin_diameter_m, "pin diameter [m] (6 inch)"),
-                              ("--pin-length", d.pin_length_m, "pin length [m]"),
-                              ("--hole-clearance", d.hole_clearance_m, "diametral hole clearance [m]"),
-                              ("--plate-thickness", d.plate_thickness_m, "clevis plate thickness [m]"),
-                              ("--plate-gap", d.plate_gap_m, "gap between the clevis plates [m]")):
-        g.add_argument(flag, type=float, default=value, metavar="M", help=f"{text} (default {value})")
-
-
-PLUGIN = WorldPlugin(name="pin_place", summary="insert a 6-inch drag pin through a double clevis on a wall",
-                     create=_create, add_arguments=_add_arguments)

@@ -18,11 +18,13 @@ import pinocchio as pin
 import pybullet
 
 from app.actuation.actuators.base import Actuator, JointCommand
+from app.actuation.actuators.config import HydraulicConfig
 from app.actuation.controllers import CONTROLLERS, ControlInput, make_controller
 from app.actuation.encoders import EncoderReader, Encoders
 from app.actuation.hydraulics import MODELS, Drives, arm_drives, load_config
 from app.core.config import SessionConfig
 from app.core.errors import ConfigError
+from app.core.settings import resolve_config
 from app.robot.physics import Sim
 
 SPEED_MOTOR_EFFORT = 1e7  # [N m] effort bound of the velocity motors that impose the simple model's speeds
@@ -56,9 +58,10 @@ class HydraulicActuators(Actuator):
 
     @classmethod
     def from_session(cls, cfg: SessionConfig) -> HydraulicActuators:
-        """Build from a SessionConfig (``extra`` may carry ``hydraulics_config`` and ``hydraulic_model``)."""
-        return cls(cfg.controller, cfg.control_hz, cfg.seed, getattr(cfg.extra, "hydraulics_config", None),
-                   getattr(cfg.extra, "hydraulic_model", None))
+        """Build from a SessionConfig: its controller, control rate, seed and ``actuator_config`` (a
+        HydraulicConfig; None: the defaults)."""
+        c: HydraulicConfig = resolve_config("actuator backend", cls.name, HydraulicConfig, cfg.actuator_config)
+        return cls(cfg.controller, cfg.control_hz, cfg.seed, c.config_path, c.model)
 
     # -- setup ----------------------------------------------------------------------------------------------
     def attach(self, sim: Sim) -> None:

@@ -16,6 +16,8 @@ import numpy as np
 import pinocchio as pin
 
 from app.actuation.actuators.base import Actuator, GripperDrive, JointCommand
+from app.core.config import SessionConfig
+from app.core.settings import resolve_config
 from app.robot.physics import Sim
 
 
@@ -30,6 +32,12 @@ class IdealActuators(Actuator):
         self.gripper = gripper or GripperDrive()
         self.position_gain_per_s = position_gain_per_s
         self.max_lag_rad = max_lag_rad
+
+    @classmethod
+    def from_session(cls, cfg: SessionConfig) -> IdealActuators:
+        """Build for a session (the backend has no settings: ``cfg.actuator_config`` must be None)."""
+        resolve_config("actuator backend", cls.name, None, cfg.actuator_config)
+        return cls()
 
     def attach(self, sim: Sim) -> None:
         self.model = sim.robot.full_model
