@@ -4,19 +4,18 @@ carries the layout, the camera entities and the documented schema paths."""
 
 from __future__ import annotations
 
-import argparse
 from typing import ClassVar
 
 import cv2
 import numpy as np
 import pytest
 
-from app.core.config import SessionConfig
+from app.core.config import CameraConfig, SessionConfig
 from app.core.errors import ConfigError
 from app.operator.cameras import PRESETS, CameraHook, CameraSettings, parse_cameras
 from app.operator.cameras.render import LoopRenderer
 from app.operator.cameras.rig import CameraView
-from app.operator.hooks import add_arguments, build_hooks
+from app.operator.hooks import build_hooks
 from app.session.loop import Session
 
 
@@ -36,7 +35,7 @@ def _run(names: tuple[str, ...], seconds: float, **settings: object) -> tuple[Ca
         return made[-1]
 
     hook = CameraHook(CameraSettings(names, render_in="loop", **settings), renderer_factory=factory)
-    with Session(SessionConfig(duration_s=seconds), hooks=[hook]) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=seconds), hooks=[hook]) as session:
         metrics = session.run()
     return hook, made, metrics
 
@@ -60,13 +59,11 @@ def test_only_selected_cameras_are_rendered() -> None:
         return made[-1]
 
     hook = CameraHook(CameraSettings(("tool",), render_in="loop", rate_hz=5.0), renderer_factory=factory)
-    with Session(SessionConfig(duration_s=1.0), hooks=[hook]) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=1.0), hooks=[hook]) as session:
         session.run()
         assert made[0].mirror.renders == 6  # one view per capture at 5 Hz over 1 s (t = 0 included)
     assert set(hook.frames) == {"tool"}
-    parser = argparse.ArgumentParser()
-    add_arguments(parser)
-    hooks = build_hooks(SessionConfig(extra=parser.parse_args(["--cameras", "none"])))
+    hooks = build_hooks(SessionConfig(actuators="ideal", cameras=CameraConfig(cameras="none")))
     assert not any(isinstance(h, CameraHook) for h in hooks)  # none: no renderer at all
 
 
@@ -91,7 +88,8 @@ def test_tracking_camera_keeps_the_tool_in_the_central_half() -> None:
 
     hook = Check(CameraSettings(("track",), render_in="loop", rate_hz=1.0, width=64, height=48),
                  renderer_factory=lambda: LoopRenderer("tiny"))
-    with Session(SessionConfig(duration_s=None), hooks=[hook]) as session:  # the empty world's whole tour
+    cfg = SessionConfig(actuators="ideal", duration_s=None)  # the empty world's whole tour
+    with Session(cfg, hooks=[hook]) as session:
         start = session.observation.tool_position.copy()
         metrics = session.run()
         travelled = np.linalg.norm(session.observation.tool_position - start)
@@ -107,7 +105,7 @@ def test_render_process_gives_the_same_images_as_the_loop() -> None:
     names = ("head", "tool")
     loop_hook, _, _ = _run(names, 0.3)
     proc_hook = CameraHook(CameraSettings(names, render_in="process", renderer="tiny"))
-    with Session(SessionConfig(duration_s=0.3), hooks=[proc_hook]) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=0.3), hooks=[proc_hook]) as session:
         metrics = session.run()
     assert metrics["cameras"]["frames"] == {"head": 4, "tool": 4}
     for name in names:
@@ -117,12 +115,9 @@ def test_render_process_gives_the_same_images_as_the_loop() -> None:
 def test_recording_has_layout_camera_frames_and_schema_paths(tmp_path) -> None:
     from rerun.chunk import RrdReader
 
-    parser = argparse.ArgumentParser()
-    add_arguments(parser)
-    args = parser.parse_args(["--cameras", "tracking", "--render-in", "loop", "--camera-renderer", "tiny",
-                              "--camera-size", "96x64"])
+    cams = CameraConfig(cameras="tracking", render_in="loop", renderer="tiny", size_px=(96, 64))
     rrd = tmp_path / "cams.rrd"
-    cfg = SessionConfig(duration_s=1.0, record_path=rrd, extra=args)
+    cfg = SessionConfig(actuators="ideal", duration_s=1.0, record_path=rrd, cameras=cams)
     with Session(cfg, hooks=build_hooks(cfg)) as session:
         session.run()
     reader = RrdReader(rrd)
@@ -162,7 +157,7 @@ def test_analytic_floor_matches_tinyrenderers_own_floor() -> None:
     from app.operator.cameras.mirror import Mirror, describe, snapshot
     from app.operator.cameras.rig import CAMERAS
 
-    with Session(SessionConfig(duration_s=None)) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=None)) as session:
         for _ in range(150):
             session.tick()  # the scripted operator moves the arm away from home
         c = session.sim.client
@@ -196,7 +191,7 @@ def test_egl_renders_where_its_plugin_loads() -> None:
         mirror = Mirror("egl")
     except ConfigError as exc:
         pytest.skip(str(exc))
-    with Session(SessionConfig(duration_s=None)) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=None)) as session:
         scene = describe(session.sim.client, session.sim.floor_id)
         mirror.build(scene)
         mirror.place(snapshot(session.sim.client, scene))

@@ -16,16 +16,14 @@ from tests.conftest import ROOT
 # A headless recorded session as run_session runs it (feedback hooks, clean-stop signal handlers), with an
 # operator holding the stick still deflected so it runs until it is stopped.
 RUNNER = """
-import argparse, json, sys
+import json, sys
 from pathlib import Path
 from app.session import stop as shutdown
 from app.core.config import SessionConfig
-from app.operator.hooks import add_arguments, build_hooks, stop_hook
+from app.operator.hooks import build_hooks, stop_hook
 from app.session.loop import Session
 from tests.conftest import ConstantDriver
-parser = argparse.ArgumentParser()
-add_arguments(parser)
-cfg = SessionConfig(duration_s=300.0, record_path=Path(sys.argv[1]), extra=parser.parse_args([]))
+cfg = SessionConfig(actuators="ideal", duration_s=300.0, record_path=Path(sys.argv[1]))
 hooks = build_hooks(cfg)
 shutdown.install(stop_hook(hooks))
 with Session(cfg, driver=ConstantDriver(enable=True, twist=(0.05, 0, 0, 0, 0, 0.05)), hooks=hooks) as session:

@@ -14,13 +14,12 @@ Checks, per name in ``drivers.DRIVER_MODULES``:
 **Adding a driver.** A driver that needs hardware or a transport registers a *rig factory* in :data:`RIGS`:
 ``factory(ctx) -> Rig`` that builds the driver on a real transport (pty, UDP on 127.0.0.1, SDL virtual pad)
 and says how to ask for motion and how to silence the input. Drivers without an entry are built with
-``PLUGIN.create(ctx)`` and checked for lifecycle and timing only. A registered module that does not exist yet
+``PLUGIN.make(ctx)`` and checked for lifecycle and timing only. A registered module that does not exist yet
 (or has no ``PLUGIN``) is skipped with the reason "module not written yet".
 """
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import statistics
 import subprocess
@@ -63,7 +62,7 @@ RigFactory = Callable[[DriverContext], Rig]
 
 
 def _plain(ctx: DriverContext, name: str) -> Rig:
-    driver = get_driver_plugin(name).create(ctx)
+    driver = get_driver_plugin(name).make(ctx)
     return Rig(driver, driver.connect)
 
 
@@ -90,7 +89,7 @@ def _gamepad(ctx: DriverContext) -> Rig:
     from tests.sdl_virtual import VirtualPad
 
     pad = VirtualPad().attach()
-    driver = get_driver_plugin("gamepad").create(ctx)
+    driver = get_driver_plugin("gamepad").make(ctx)
 
     def start() -> None:
         pad.set_button("leftshoulder", False)
@@ -129,7 +128,7 @@ def _spacemouse(ctx: DriverContext) -> Rig:
     from drivers.spacemouse import SpaceMouseDriver
 
     hid = StreamingHid()
-    config = get_driver_plugin("spacemouse").create(ctx).config
+    config = get_driver_plugin("spacemouse").make(ctx).config
     driver = SpaceMouseDriver(config, opener=lambda: (hid, "SpaceNavigator (replayed HID stream)"))
 
     def start() -> None:
@@ -209,7 +208,7 @@ def arm() -> tuple[DriverContext, Observation]:
     robot = RobotModel(ROOT / "urdf" / "hmm_arm.urdf", "tool")
     home = robot.fk(robot.home)
     ctx = DriverContext(tuple(robot.joint_names), robot.lower, robot.upper, robot.home,
-                        tuple(EmptyWorld().plan(home)), argparse.Namespace())
+                        tuple(EmptyWorld().plan(home)))
     obs = Observation(time_s=0.0, q=robot.home.copy(), qd=np.zeros(robot.n), tool_position=home.position,
                       tool_rotation=home.rotation)
     return ctx, obs
@@ -348,6 +347,6 @@ def test_spacemouse_without_a_device_fails_at_connect_with_a_clear_message(arm) 
 
     if any((d["vendor_id"], d["product_id"]) in PRODUCTS for d in hid.enumerate()):
         pytest.skip("a SpaceMouse is plugged in")
-    driver = PLUGIN.create(arm[0])
+    driver = PLUGIN.make(arm[0])
     with pytest.raises(DriverError, match=r"no 3Dconnexion SpaceMouse found.*plug it in"):
         driver.connect()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable, Iterator
 
 import numpy as np
@@ -12,7 +11,7 @@ from app.core.command import Frame, Gripper, Mode, OperatorCommand
 from app.core.errors import ConfigError, UnknownNameError
 from app.core.observation import Observation
 from drivers.base import DriverContext, HealthState
-from drivers.gamepad import PLUGIN, GamepadDriver, load_mapping
+from drivers.gamepad import PLUGIN, GamepadConfig, GamepadDriver, load_mapping
 from drivers.gamepad.signal import Bands
 from tests.sdl_virtual import VirtualPad
 
@@ -338,13 +337,11 @@ def test_raw_state_reports_inputs_as_read(pad, make_rig) -> None:
     assert raw["connected"] == 1.0 and len(raw) == 6 + 15 + 1
 
 
-def test_plugin_flags_and_bare_namespace() -> None:
-    parser = argparse.ArgumentParser()
-    PLUGIN.add_arguments(parser)
-    ctx = DriverContext(JOINTS, np.zeros(7), np.zeros(7), np.zeros(7), args=parser.parse_args(["--mapping", "mk1"]))
-    assert PLUGIN.create(ctx).mapping.name == "mk1"
-    bare = DriverContext(JOINTS, np.zeros(7), np.zeros(7), np.zeros(7), args=argparse.Namespace())
-    assert PLUGIN.create(bare).mapping.name == "mk2"
+def test_plugin_settings_and_defaults() -> None:
+    ctx = DriverContext(JOINTS, np.zeros(7), np.zeros(7), np.zeros(7), config=GamepadConfig(mapping="mk1"))
+    assert PLUGIN.make(ctx).mapping.name == "mk1"
+    bare = DriverContext(JOINTS, np.zeros(7), np.zeros(7), np.zeros(7))
+    assert PLUGIN.make(bare).mapping.name == "mk2"
 
 
 # -- mapping files ----------------------------------------------------------------------------------------

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 import pytest
 
@@ -15,9 +13,10 @@ from app.robot.robot_model import RobotModel
 from app.session.grasp import GraspConfig, GraspManager
 from app.session.hooks import SessionHook, TickRecord
 from app.session.loop import Session
-from drivers.scripted import ScriptedDriver
+from drivers.scripted import ScriptedConfig
+from drivers.scripted.driver import ScriptedDriver
 from tests.conftest import HMM_URDF
-from worlds.pin_place import PinPlaceWorld
+from worlds.pin_place.world import PinPlaceWorld, pin_mass_kg
 
 
 @pytest.fixture
@@ -55,7 +54,7 @@ def test_grasp_needs_both_fingers_for_n_ticks_while_closing(scene: tuple[Sim, Pi
     events = [grasp.update(Gripper.CLOSE, both) for _ in range(3)]
     assert events[:2] == [[], []] and [e.kind for e in events[2]] == ["grasp"]
     assert grasp.held.name == "pin" and sim.client.getNumConstraints() == 1
-    assert _palm_mass(sim) == pytest.approx(mass0 + world.config.mass_kg)  # the payload is in the arm's model
+    assert _palm_mass(sim) == pytest.approx(mass0 + pin_mass_kg(world.config))  # the payload is in the arm's model
     assert grasp.update(Gripper.CLOSE, both) == []  # held: no second grasp
     assert [e.kind for e in grasp.update(Gripper.OPEN, both)] == ["release"]
     assert grasp.held is None and sim.client.getNumConstraints() == 0
@@ -96,8 +95,8 @@ class PalmWatch(SessionHook):
 
 
 def test_grasped_pin_stays_in_the_palm_at_full_speed_and_falls_when_let_go() -> None:
-    args = argparse.Namespace(scripted_full_stick_m=0.05, scripted_full_stick_rad=0.12)
-    cfg = SessionConfig(world="pin_place", resolver="pinv", duration_s=30.0, max_linear_mps=2.0, extra=args)
+    cfg = SessionConfig(world="pin_place", resolver="pinv", actuators="ideal", duration_s=30.0, max_linear_mps=2.0,
+                        driver_config=ScriptedConfig(full_stick_at_m=0.05, full_stick_at_rad=0.12))
     with Session(cfg) as probe:
         pick = probe.plan[:4]  # above the pin, down, close, lift
     lift = pick[-1].position

@@ -3,7 +3,6 @@ overload, couplings and models in the loop."""
 
 from __future__ import annotations
 
-import argparse
 import math
 from collections.abc import Iterator
 from pathlib import Path
@@ -14,6 +13,7 @@ import pytest
 
 from app.actuation.actuators import ACTUATORS
 from app.actuation.actuators.base import JointCommand
+from app.actuation.actuators.config import HydraulicConfig
 from app.actuation.actuators.hydraulic import HydraulicActuators
 from app.actuation.hydraulics import Drives, arm_drives, load_config
 from app.core.config import SessionConfig
@@ -47,9 +47,9 @@ def run(sim: Sim, act: HydraulicActuators, steps: int) -> None:
 
 
 def session(cfg_path: Path | None = None, **fields: object) -> Session:
-    extra = argparse.Namespace(hydraulics_config=cfg_path) if cfg_path else argparse.Namespace()
     limits = {k: fields.pop(k) for k in ("max_linear_mps", "max_angular_radps") if k in fields}
-    cfg = SessionConfig(actuators="hydraulic", duration_s=None, extra=extra, **limits)
+    cfg = SessionConfig(actuators="hydraulic", duration_s=None, actuator_config=HydraulicConfig(config_path=cfg_path),
+                        **limits)
     return Session(cfg, driver=ConstantDriver(**fields))
 
 

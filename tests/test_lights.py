@@ -66,7 +66,7 @@ def test_every_state_event_pair_is_in_the_tables() -> None:
 
 def test_lights_follow_deadman_estop_fault_and_valves_in_a_session() -> None:
     panel, lights = Panel(), LightsHook(fault_hold_s=0.05)
-    with Session(SessionConfig(duration_s=None), driver=panel, hooks=[lights]) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=None), driver=panel, hooks=[lights]) as session:
         def run(ticks: int = 3) -> tuple[Light, Light]:
             for _ in range(ticks):
                 session.tick()
@@ -120,7 +120,7 @@ def test_manipulator_error_latches_until_the_valves_rest(start: Light, inputs: L
 
 def test_joint_state_outside_its_limits_is_an_error() -> None:
     lights = LightsHook(limit_tolerance_rad=0.0)
-    with Session(SessionConfig(duration_s=None), driver=Panel(), hooks=[lights]) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=None), driver=Panel(), hooks=[lights]) as session:
         q = session.robot.home.copy()
         q[3] = session.robot.upper[3]  # at the elbow's limit: fine
         session.teleport(q)
@@ -136,7 +136,8 @@ def test_lights_are_recorded_with_state_name_and_colour(tmp_path) -> None:
 
     panel, lights = Panel(), LightsHook()
     rrd = tmp_path / "lights.rrd"
-    with Session(SessionConfig(duration_s=None, record_path=rrd), driver=panel, hooks=[lights]) as session:
+    cfg = SessionConfig(actuators="ideal", duration_s=None, record_path=rrd)
+    with Session(cfg, driver=panel, hooks=[lights]) as session:
         for deadman in (False, True, False):
             panel.deadman = deadman
             for _ in range(20):
@@ -164,7 +165,7 @@ def test_console_shows_both_lights_and_the_camera_view() -> None:
     panel, lights = Panel(), LightsHook()
     cams = CameraHook(CameraSettings(("head",), render_in="loop"), renderer_factory=lambda: LoopRenderer("tiny"))
     console = ConsoleHook(lights, cams, refresh_hz=1000.0)
-    cfg = SessionConfig(duration_s=None, headless=False)
+    cfg = SessionConfig(actuators="ideal", duration_s=None, headless=False)
     with Session(cfg, driver=panel, hooks=[cams, lights, console]) as session:
         panel.deadman = True
         for _ in range(3):

@@ -100,7 +100,7 @@ def test_single_axis_commands_are_decoupled(resolver: str) -> None:
 
 
 def _final_q(seed: int) -> np.ndarray:
-    with Session(SessionConfig(duration_s=3.0, seed=seed)) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=3.0, seed=seed)) as session:
         session.run()
         return session.observation.q
 
@@ -130,7 +130,7 @@ class _InvalidDriver(ConstantDriver):
                                                       (_SilentDriver, "missing_commands"),
                                                       (_InvalidDriver, "rejected_commands")])
 def test_bad_drivers_leave_the_arm_still_and_the_loop_running(driver_cls: type, counter: str) -> None:
-    with Session(SessionConfig(duration_s=1.0), driver=driver_cls()) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=1.0), driver=driver_cls()) as session:
         q0 = session.observation.q.copy()
         metrics = session.run()
     assert metrics["control_ticks"] == 100
@@ -143,7 +143,7 @@ def test_stale_commands_stop_the_arm() -> None:
         def poll(self, now_s: float, obs):
             return OperatorCommand(timestamp_s=0.0, enable=True, twist=(1, 0, 0, 0, 0, 0))
 
-    with Session(SessionConfig(duration_s=2.0), driver=Frozen()) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=2.0), driver=Frozen()) as session:
         session.run()
         assert np.max(np.abs(session.observation.qd)) < 1e-3  # input from t=0 went stale after 0.25 s
 

@@ -3,7 +3,6 @@ calibration, and the slave arm following a scripted master trajectory in the loo
 
 from __future__ import annotations
 
-import argparse
 import binascii
 import json
 import math
@@ -318,9 +317,9 @@ def test_silence_at_connect_is_refused(link: MasterArmLink) -> None:
 
 
 def test_the_plugin_needs_a_serial_port() -> None:
-    ctx = DriverContext(("a",), -np.ones(1), np.ones(1), np.zeros(1), args=argparse.Namespace())
-    with pytest.raises(ConfigError, match="--serial-port"):
-        PLUGIN.create(ctx)
+    ctx = DriverContext(("a",), -np.ones(1), np.ones(1), np.zeros(1))
+    with pytest.raises(ConfigError, match="--master-port"):
+        PLUGIN.make(ctx)
 
 
 # -- emulator ---------------------------------------------------------------------------------------------------

@@ -3,7 +3,6 @@ and replay protection, input validation, watchdog, the two apps' formats and the
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import subprocess
@@ -15,7 +14,7 @@ import pytest
 
 from app.core.errors import DriverError, UnknownNameError
 from drivers.base import DriverContext, HealthState
-from drivers.phone import PLUGIN
+from drivers.phone import PLUGIN, PhoneConfig
 from drivers.phone.apps import encode_sensagram, encode_sensorstream
 from drivers.phone.driver import PhoneDriver
 from drivers.phone.emulator import PhonePose, datagrams
@@ -279,8 +278,8 @@ def test_bind_failure_says_what_to_do(phone) -> None:
 
 
 def test_plugin_reads_its_flags() -> None:
-    args = argparse.Namespace(udp_bind="127.0.0.1", udp_port=0, pair_key="a long secret", phone_mapping="seed")
-    driver = PLUGIN.create(DriverContext(("a",), -np.ones(1), np.ones(1), np.zeros(1), args=args))
+    config = PhoneConfig(bind="127.0.0.1", port=0, pair_key="a long secret", mapping="seed")
+    driver = PLUGIN.make(DriverContext(("a",), -np.ones(1), np.ones(1), np.zeros(1), config=config))
     assert (driver.bind, driver.port, driver.pair_key, driver.mapper.mapping) == (
         "127.0.0.1", 0, b"a long secret", "seed")
     with pytest.raises(DriverError, match="pair-key"):

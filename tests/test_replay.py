@@ -38,7 +38,7 @@ def _session(tmp_path, name: str, resolver: str = "seed", driver=None, poll_hz: 
     rrd = tmp_path / f"{name}.rrd"
     traj = Trajectory()
     hooks = [LatencyHook(), CommandLogHook(default_log_path(rrd)), traj]
-    cfg = SessionConfig(world=world, driver="replay" if driver else "scripted", resolver=resolver,
+    cfg = SessionConfig(world=world, driver="replay" if driver else "scripted", resolver=resolver, actuators="ideal",
                         duration_s=seconds, poll_hz=poll_hz, record_path=rrd)
     with Session(cfg, driver=driver, hooks=hooks) as session:
         metrics = session.run()

@@ -3,29 +3,26 @@ Markdown and HTML, and the plots."""
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import pytest
 
-from app.core.config import SessionConfig
+from app.core.config import InjectionConfig, SessionConfig
 from app.core.errors import ConfigError
-from app.operator.hooks import add_arguments, build_hooks
+from app.operator.hooks import build_hooks
 from app.session.loop import Session
 from app.tools.report import COLUMNS, main
 
-RUNS = {"seed_run": ("seed", []), "pinv_run": ("pinv", []), "delayed": ("seed", ["--inject-delay", "150"])}
+RUNS = {"seed_run": ("seed", 0.0), "pinv_run": ("pinv", 0.0), "delayed": ("seed", 150.0)}
 
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("report")
-    parser = argparse.ArgumentParser()
-    add_arguments(parser)
     files = []
-    for name, (resolver, flags) in RUNS.items():
-        cfg = SessionConfig(resolver=resolver, duration_s=3.0, record_path=tmp / f"{name}.rrd",
-                            extra=parser.parse_args(flags))
+    for name, (resolver, delay_ms) in RUNS.items():
+        cfg = SessionConfig(resolver=resolver, actuators="ideal", duration_s=3.0, record_path=tmp / f"{name}.rrd",
+                            injection=InjectionConfig(delay_ms=delay_ms))
         with Session(cfg, hooks=build_hooks(cfg)) as session:
             metrics = session.run()
         (tmp / f"{name}_metrics.json").write_text(json.dumps(metrics))

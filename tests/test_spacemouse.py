@@ -6,8 +6,6 @@ the same ``read`` / ``close`` calls; everything above it is the real driver.
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 import pytest
 
@@ -134,7 +132,7 @@ def test_no_device_fails_at_connect_with_a_clear_message() -> None:
     hid = pytest.importorskip("hid")
     if any((d["vendor_id"], d["product_id"]) in PRODUCTS for d in hid.enumerate()):
         pytest.skip("a real SpaceMouse is plugged in")
-    driver = PLUGIN.create(DriverContext(("j",), np.zeros(1), np.zeros(1), np.zeros(1)))
+    driver = PLUGIN.make(DriverContext(("j",), np.zeros(1), np.zeros(1), np.zeros(1)))
     with pytest.raises(DriverError, match="no 3Dconnexion SpaceMouse found"):
         driver.connect()
     assert driver.health.state is HealthState.DISCONNECTED
@@ -142,12 +140,10 @@ def test_no_device_fails_at_connect_with_a_clear_message() -> None:
 
 
 def test_cli_flags_and_validation() -> None:
-    parser = argparse.ArgumentParser()
-    PLUGIN.add_arguments(parser)
-    args = parser.parse_args(["--spacemouse-signs", "1,1,1,-1,-1,-1", "--spacemouse-speed", "0.3"])
-    driver = PLUGIN.create(DriverContext(("j",), np.zeros(1), np.zeros(1), np.zeros(1), args=args))
+    config = SpaceMouseConfig(signs=(1.0, 1.0, 1.0, -1.0, -1.0, -1.0), speed_scale=0.3)
+    driver = PLUGIN.make(DriverContext(("j",), np.zeros(1), np.zeros(1), np.zeros(1), config=config))
     assert driver.config.signs == (1.0, 1.0, 1.0, -1.0, -1.0, -1.0) and driver.config.speed_scale == 0.3
     with pytest.raises(ConfigError, match="six values of 1 or -1"):
         SpaceMouseConfig(signs=(1.0, 2.0, 1.0, 1.0, 1.0, 1.0))
-    with pytest.raises(ConfigError, match="full_scale"):
+    with pytest.raises(ConfigError, match="--spacemouse-full-scale"):
         SpaceMouseConfig(full_scale=0.0)

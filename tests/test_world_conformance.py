@@ -1,23 +1,25 @@
 """The World contract, checked for every registered world (worlds/base.py): it builds, resets twice to the same
-state, steps 1 s without NaN and reports its status; its plan, bodies and CLI flags are well formed."""
+state, steps 1 s without NaN and reports its status; its plan, bodies and settings (flags) are well formed."""
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from app.cli.flags import add_settings, build_settings
+from app.core.config import SessionConfig
 from app.core.observation import Waypoint
 from app.robot.physics import Sim
 from app.robot.robot_model import RobotModel
-from app.session.grasp import add_arguments as add_grasp_arguments
 from tests.conftest import HMM_URDF
 from worlds import get_world_plugin, world_names
 from worlds.base import TaskStatus, World
 
 # every registered world with its defaults, plus the other chain model
-CASES = [(name, {}) for name in world_names()] + [("hoist_chain", {"chain": "simple"})]
+CASES = [(name, {}) for name in world_names()] + [("hoist_chain", {"model": "simple"})]
 
 
 def _state(sim: Sim, world: World) -> np.ndarray:
@@ -35,7 +37,8 @@ def _state(sim: Sim, world: World) -> np.ndarray:
 def _build(name: str, flags: dict) -> tuple[Sim, World]:
     robot = RobotModel(HMM_URDF, "tool")
     sim = Sim(robot)
-    world = get_world_plugin(name).create(argparse.Namespace(**flags))
+    plugin = get_world_plugin(name)
+    world = plugin.make(replace(plugin.config_class(), **flags) if flags else None)
     world.build(sim)
     return sim, world
 
@@ -78,17 +81,19 @@ def test_world_conforms_to_the_contract(name: str, flags: dict) -> None:
 
 def test_world_flags_coexist_and_feed_the_factories() -> None:
     parser = argparse.ArgumentParser()
-    add_grasp_arguments(parser)
+    add_settings(parser, SessionConfig)
     for name in world_names():  # one parser holds every world's flags (argparse refuses duplicates)
         plugin = get_world_plugin(name)
-        if plugin.add_arguments is not None:
-            plugin.add_arguments(parser)
+        if plugin.config_class is not None:
+            add_settings(parser, plugin.config_class)
     args = parser.parse_args([])
     for name in world_names():
         plugin = get_world_plugin(name)
-        assert isinstance(plugin.create(args), World)
-        assert isinstance(plugin.create(None), World)
-        assert isinstance(plugin.create(argparse.Namespace()), World)
-    args = parser.parse_args(["--chain", "simple", "--pin-diameter", "0.1", "--grasp", "friction"])
-    assert get_world_plugin("hoist_chain").create(args).config.model == "simple"
-    assert get_world_plugin("pin_place").create(args).config.pin_diameter_m == 0.1
+        config = None if plugin.config_class is None else build_settings(plugin.config_class, args)
+        assert config == (None if plugin.config_class is None else plugin.config_class())
+        assert isinstance(plugin.make(config), World)
+        assert isinstance(plugin.make(None), World)
+    args = parser.parse_args(["--hoist-chain", "simple", "--pin-diameter", "0.1", "--grasp", "friction"])
+    chain, pin = (get_world_plugin(n) for n in ("hoist_chain", "pin_place"))
+    assert chain.make(build_settings(chain.config_class, args)).config.model == "simple"
+    assert pin.make(build_settings(pin.config_class, args)).config.pin_diameter_m == 0.1

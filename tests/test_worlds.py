@@ -3,7 +3,6 @@ collision chain holds together, and runs are deterministic."""
 
 from __future__ import annotations
 
-import argparse
 import math
 from dataclasses import replace
 
@@ -16,10 +15,12 @@ from app.robot.physics import Sim
 from app.robot.robot_model import RobotModel
 from app.session.hooks import SessionHook, TickRecord
 from app.session.loop import Session
-from drivers.scripted import ScriptedDriver
+from drivers.scripted import ScriptedConfig
+from drivers.scripted.driver import ScriptedDriver
 from tests.conftest import HMM_URDF, ConstantDriver
-from worlds.hoist_chain import ChainConfig, HoistChainWorld
-from worlds.pin_place import FRONT_Y, GRASP_FROM_TAIL_M, HOLE_AXIS, PinPlaceWorld
+from worlds.hoist_chain import ChainConfig
+from worlds.hoist_chain.world import HoistChainWorld
+from worlds.pin_place.world import FRONT_Y, GRASP_FROM_TAIL_M, HOLE_AXIS, PinPlaceWorld
 from worlds.primitives import quat_about
 
 # The plans at a brisker pace than the defaults (the operator's stick gain and speeds), to keep CI short.
@@ -31,10 +32,10 @@ ENERGY_LIMIT_J = 2000.0  # [J] the chain's kinetic energy when pushed at full sp
 
 
 def _cfg(world: str, resolver: str = "seed", actuators: str = "ideal", seed: int = 0, duration: float = 60.0,
-         **flags: object) -> SessionConfig:
-    extra = argparse.Namespace(scripted_full_stick_m=0.05, scripted_full_stick_rad=0.12, **flags)
+         chain: str | None = None) -> SessionConfig:
     return SessionConfig(world=world, resolver=resolver, actuators=actuators, seed=seed, duration_s=duration,
-                         extra=extra, **FAST)
+                         driver_config=ScriptedConfig(full_stick_at_m=0.05, full_stick_at_rad=0.12),
+                         world_config=None if chain is None else ChainConfig(model=chain), **FAST)
 
 
 class ChainWatch(SessionHook):

@@ -1,5 +1,5 @@
-"""Operator feedback and session review, assembled for the CLI: the flags (:func:`add_arguments`) and the
-session hooks they ask for (:func:`build_hooks`), in the order they must run.
+"""Operator feedback and session review, assembled for the CLI: the session hooks its settings ask for
+(:func:`build_hooks`; the flags are generated from ``app.core.config``), in the order they must run.
 
 Order: review layout (and the live viewer, which must come before anything else is logged), the
 injected link (it wraps the driver the later hooks look at), latency, the command log, cameras, lights,
@@ -8,7 +8,6 @@ the console (interactive only; it shows the cameras and lights), and the clean-s
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -26,41 +25,18 @@ from app.session.injection import InjectionHook, LatencyHook
 from app.session.stop import StopHook
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Every feedback, review, injection and recording flag."""
-    cameras.add_arguments(parser)
-    g = parser.add_argument_group("operator console and review")
-    g.add_argument("--no-console", action="store_true", help="interactive mode without the operator console window")
-    g.add_argument("--console-hz", type=float, default=15.0, metavar="HZ", help="console redraw rate [Hz] (default 15)")
-    g.add_argument("--viewer", action="store_true", help="also stream the session to a live Rerun viewer")
-    g.add_argument("--record-hz", type=float, default=None, metavar="HZ",
-                   help="record the per-tick telemetry at HZ, a divisor of --loop-hz (default: every tick)")
-    g.add_argument("--no-compact", action="store_true",
-                   help="keep the live recording as written (default: compact it when the session ends)")
-    g.add_argument("--commands-out", type=Path, default=None, metavar="FILE",
-                   help="write the operator command stream here (default with --record: REC.commands.jsonl)")
-    g = parser.add_argument_group("latency injection (command path)")
-    g.add_argument("--inject-delay", type=float, default=0.0, metavar="MS", help="command delay [ms] (default 0)")
-    g.add_argument("--inject-jitter", type=float, default=0.0, metavar="MS",
-                   help="uniform jitter [ms] around the delay, +-MS (default 0)")
-    g.add_argument("--inject-loss", type=float, default=0.0, metavar="P",
-                   help="probability a command is lost, in [0, 1) (default 0)")
-
-
 def build_hooks(cfg: SessionConfig) -> list[SessionHook]:
-    """The hooks for ``cfg`` (its ``extra`` holds the parsed flags; missing flags take their defaults)."""
-    args = cfg.extra
-    camera_settings = cameras.settings_from_args(args)
+    """The hooks ``cfg`` asks for (its ``recording``, ``cameras``, ``console`` and ``injection`` settings)."""
+    camera_settings = cameras.settings_from_config(cfg.cameras)
     names = camera_settings.names if camera_settings is not None else ()
-    viewer = bool(getattr(args, "viewer", False))
-    if viewer and (cfg.record_path is None or not has_display()):
+    rec, injection = cfg.recording, cfg.injection
+    if rec.viewer and (cfg.record_path is None or not has_display()):
         raise ConfigError("--viewer needs --record PATH (the viewer shows the recording live) and a display")
-    hooks: list[SessionHook] = [ReviewHook(names, viewer=viewer, record_hz=getattr(args, "record_hz", None))]
-    delay, jitter, loss = (getattr(args, k, 0.0) for k in ("inject_delay", "inject_jitter", "inject_loss"))
-    if delay or jitter or loss:
-        hooks.append(InjectionHook(delay / 1e3, jitter / 1e3, loss))
+    hooks: list[SessionHook] = [ReviewHook(names, viewer=rec.viewer, record_hz=rec.record_hz)]
+    if injection.active:
+        hooks.append(InjectionHook(injection.delay_ms / 1e3, injection.jitter_ms / 1e3, injection.loss))
     hooks.append(LatencyHook())
-    log_path = getattr(args, "commands_out", None)
+    log_path = rec.commands_out
     if log_path is None and cfg.record_path is not None:
         log_path = default_log_path(cfg.record_path)
     if log_path is not None:
@@ -70,8 +46,8 @@ def build_hooks(cfg: SessionConfig) -> list[SessionHook]:
         hooks.append(camera_hook)
     lights = LightsHook()
     hooks.append(lights)
-    if not cfg.headless and not getattr(args, "no_console", False):
-        hooks.append(ConsoleHook(lights, camera_hook, getattr(args, "console_hz", 15.0)))
+    if not cfg.headless and cfg.console.enabled:
+        hooks.append(ConsoleHook(lights, camera_hook, cfg.console.rate_hz))
     hooks.append(StopHook())
     return hooks
 
@@ -79,7 +55,7 @@ def build_hooks(cfg: SessionConfig) -> list[SessionHook]:
 def finish_recording(cfg: SessionConfig) -> None:
     """After the session closed and its metrics were written: compact its recording in place (unless
     ``--no-compact``). A signal meanwhile leaves the complete, uncompacted recording."""
-    if cfg.record_path is None or not cfg.record_path.is_file() or getattr(cfg.extra, "no_compact", False):
+    if cfg.record_path is None or not cfg.record_path.is_file() or not cfg.recording.compact:
         return
     try:
         compact(cfg.record_path)

@@ -13,7 +13,6 @@ that moves more than ``drop_distance_m`` from its grasp pose in the palm
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -22,46 +21,14 @@ import pinocchio as pin
 import pybullet
 
 from app.core.command import Gripper
+from app.core.config import GRASP_MODES, GraspConfig
 from app.core.errors import ConfigError
 from app.robot.physics import Sim
 from worlds.base import WorldBody
 
-GRASP_MODES: dict[str, bool] = {"constraint": True, "friction": False}  # mode -> creates a fixed constraint
 TOUCH_M = 0.001  # [m] a contact point at most this far apart is a touch (Bullet reports points up to 2 cm apart)
 
-
-@dataclass(frozen=True)
-class GraspConfig:
-    """Grasp settings: mode, consecutive two-finger contact ticks, constraint force limit [N], drop distance [m]."""
-
-    mode: str = "constraint"
-    contact_ticks: int = 3
-    max_force_n: float = 1.0e6
-    drop_distance_m: float = 0.05
-
-    def __post_init__(self) -> None:
-        if self.mode not in GRASP_MODES:
-            raise ConfigError(f"--grasp {self.mode!r} is not one of: {', '.join(GRASP_MODES)}")
-        if self.contact_ticks < 1 or not self.max_force_n > 0 or not self.drop_distance_m > 0:
-            raise ConfigError("--grasp-contact-ticks must be >= 1; max force and drop distance must be > 0")
-
-    @classmethod
-    def from_args(cls, args: argparse.Namespace | None) -> GraspConfig:
-        """From the parsed CLI flags (defaults for missing ones)."""
-        d = cls()
-        return cls(mode=getattr(args, "grasp", d.mode), contact_ticks=getattr(args, "grasp_contact_ticks",
-                                                                                d.contact_ticks))
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The grasp flags (every world)."""
-    d = GraspConfig()
-    g = parser.add_argument_group("grasping")
-    g.add_argument("--grasp", default=d.mode, choices=list(GRASP_MODES),
-                   help="constraint: both fingers in contact for N ticks while closing weld the object to the palm "
-                   "(the seed's Gazebo gripper, default); friction: contact friction alone holds it")
-    g.add_argument("--grasp-contact-ticks", type=int, default=d.contact_ticks, metavar="N",
-                   help=f"consecutive control ticks of two-finger contact for a grasp (default {d.contact_ticks})")
+__all__ = ["GRASP_MODES", "TOUCH_M", "GraspConfig", "GraspEvent", "GraspManager", "Payload"]
 
 
 @dataclass(frozen=True)

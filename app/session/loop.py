@@ -54,20 +54,19 @@ class Session:
 
     def _setup(self, driver: Driver | None, world: World | None) -> None:
         cfg, robot = self.cfg, self.robot
-        self.world = world or get_world_plugin(cfg.world).create(cfg.extra)
+        self.world = world or get_world_plugin(cfg.world).make(cfg.world_config)
         self.world.build(self.sim)
         self.world.reset(cfg.seed)
         self.sim.reset_arm(robot.home)
         self.home_pose = robot.fk(robot.home)
         self.plan = self.world.plan(self.home_pose)
         ctx = DriverContext(tuple(robot.joint_names), robot.lower, robot.upper, robot.home,
-                            tuple(self.plan), cfg.extra)
-        self.driver = driver or get_driver_plugin(cfg.driver).create(ctx)
+                            tuple(self.plan), cfg.driver_config)
+        self.driver = driver or get_driver_plugin(cfg.driver).make(ctx)
         self.resolver = make_resolver(cfg.resolver)
         self.safety = SafetyLayer(robot.lower, robot.upper, robot.velocity_limit,
-                                  margin_rad=getattr(cfg.extra, "limit_margin", 0.01),
-                                  sigma_slow=getattr(cfg.extra, "sigma_slow", 0.05),
-                                  sigma_stop=getattr(cfg.extra, "sigma_stop", 0.01))
+                                  margin_rad=cfg.safety.limit_margin_rad, sigma_slow=cfg.safety.sigma_slow,
+                                  sigma_stop=cfg.safety.sigma_stop)
         self.actuator: Actuator = ACTUATORS.get(cfg.actuators)(cfg)
         self.actuator.attach(self.sim)
         self._n_locked = max(1, robot.n - 6)  # redundant joints the seed resolver locks
@@ -90,7 +89,7 @@ class Session:
         self.observation = self._sense(np.zeros(6), SafetyResult(np.zeros(robot.n)))
         self.driver.connect()
         self._connected = True
-        self.task = TaskMonitor.from_args(self.world, cfg.extra)  # grasping, task status and metrics (issue 5)
+        self.task = TaskMonitor(self.world, cfg.grasp)  # grasping, task status and metrics (issue 5)
         self.hooks.insert(0, self.task)
         for hook in self.hooks:
             hook.on_start(self)

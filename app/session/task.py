@@ -14,7 +14,6 @@ Per control tick (after the physics steps and sensing) it reads the arm's contac
 
 from __future__ import annotations
 
-import argparse
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -66,10 +65,6 @@ class TaskMonitor(SessionHook):
         self.totals = TaskMetrics()
         self.status = TaskStatus()
         self.success = False
-
-    @classmethod
-    def from_args(cls, world: World, args: argparse.Namespace | None) -> TaskMonitor:
-        return cls(world, GraspConfig.from_args(args))
 
     def on_start(self, session: Session) -> None:
         sim = self.sim = session.sim

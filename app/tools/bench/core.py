@@ -26,7 +26,7 @@ def _loop_rtf(repeats: int) -> dict[str, float]:
     rtfs, timing = [], {}
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats):
-            cfg = SessionConfig(duration_s=60.0, record_path=Path(tmp) / f"bench{i}.rrd")
+            cfg = SessionConfig(actuators="ideal", duration_s=60.0, record_path=Path(tmp) / f"bench{i}.rrd")
             with Session(cfg) as session:
                 metrics = session.run()
             rtfs.append(metrics["real_time_factor"])

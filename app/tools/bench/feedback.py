@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from app.core.command import OperatorCommand
-from app.core.config import SessionConfig
+from app.core.config import CameraConfig, RecordingConfig, SessionConfig
 from app.core.observation import Observation
-from app.operator.hooks import add_arguments, build_hooks
+from app.operator.hooks import build_hooks
 from app.recording.repair import compact
 from app.session.loop import Session
 from drivers.base import Driver, Health, HealthState
@@ -53,16 +53,14 @@ class Sweep(Driver):
                                twist=(0.8 * float(np.cos(w * now_s)), 0.0, 0.5 * float(np.sin(w * now_s)), 0, 0, 0))
 
 
-def _args(flags: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser()
-    add_arguments(parser)
-    return parser.parse_args(flags)
+TWO_CAMERAS = CameraConfig(cameras="head+tool")
 
 
-def _session(world: str, flags: list[str], record: Path | None, headless: bool = True,
-             duration_s: float = 60.0, driver: Driver | None = None) -> dict:
-    cfg = SessionConfig(world=world, duration_s=duration_s, headless=headless, record_path=record,
-                        extra=_args(flags))
+def _session(world: str, record: Path | None, headless: bool = True, duration_s: float = 60.0,
+             driver: Driver | None = None, cameras: CameraConfig | None = None,
+             recording: RecordingConfig | None = None) -> dict:
+    cfg = SessionConfig(world=world, actuators="ideal", duration_s=duration_s, headless=headless, record_path=record,
+                        cameras=cameras or CameraConfig(), recording=recording or RecordingConfig())
     cpu0 = time.process_time()
     with Session(cfg, driver=driver, hooks=build_hooks(cfg)) as session:
         metrics = session.run()
@@ -73,10 +71,10 @@ def _session(world: str, flags: list[str], record: Path | None, headless: bool =
 def headless(world: str, repeats: int) -> dict[str, float]:
     """Section 1."""
     out: dict[str, float] = {}
-    for label, flags in (("no_cameras", []), ("two_cameras", ["--cameras", "head+tool"])):
+    for label, cameras in (("no_cameras", CameraConfig()), ("two_cameras", TWO_CAMERAS)):
         rtfs = []
         for _ in range(repeats):
-            m = _session(world, flags, None)
+            m = _session(world, None, cameras=cameras)
             rtfs.append(m["real_time_factor"])
         out[f"{label}_rtf_median"] = sorted(rtfs)[len(rtfs) // 2]
         out[f"{label}_sim_time_s"] = m["sim_time_s"]
@@ -90,11 +88,11 @@ def headless(world: str, repeats: int) -> dict[str, float]:
 def sizes(seconds: float, tmp: Path) -> dict[str, float]:
     """Section 3 (empty world, :class:`Sweep` operator)."""
     out: dict[str, float] = {}
-    for label, flags in (("no_cameras", []), ("no_cameras_25hz", ["--record-hz", "25"]),
-                         ("two_cameras", ["--cameras", "head+tool"]),
-                         ("two_cameras_25hz", ["--cameras", "head+tool", "--record-hz", "25"])):
+    every, slow = RecordingConfig(), RecordingConfig(record_hz=25.0)
+    for label, cameras, recording in (("no_cameras", CameraConfig(), every), ("no_cameras_25hz", CameraConfig(), slow),
+                                      ("two_cameras", TWO_CAMERAS, every), ("two_cameras_25hz", TWO_CAMERAS, slow)):
         rrd = tmp / f"{label}.rrd"
-        m = _session("empty", flags, rrd, duration_s=seconds, driver=Sweep())
+        m = _session("empty", rrd, duration_s=seconds, driver=Sweep(), cameras=cameras, recording=recording)
         live, packed = compact(rrd)
         minutes = m["sim_time_s"] / 60.0
         out[f"{label}_MB_per_min_live"] = live / 1e6 / minutes
@@ -107,8 +105,8 @@ def interactive(seconds: float, tmp: Path) -> dict[str, float]:
     console when there is no display)."""
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-    m = _session("empty", ["--cameras", "head+tool"], tmp / "interactive.rrd", headless=False, duration_s=seconds,
-                 driver=Sweep())
+    m = _session("empty", tmp / "interactive.rrd", headless=False, duration_s=seconds, driver=Sweep(),
+                 cameras=TWO_CAMERAS)
     ticks = m["control_ticks"]
     return {"interactive_ticks": ticks, "interactive_overrun_pct": 100.0 * m["overruns"] / ticks,
             "interactive_late_pct": 100.0 * m["late_ticks"] / ticks,

@@ -24,24 +24,25 @@ import numpy as np
 from app.actuation.actuators import ACTUATORS
 from app.core.config import SessionConfig
 from app.session.loop import Session
+from worlds.hoist_chain import ChainConfig
 
 GOALS = {"empty": None, "pin_place": 10.0, "hoist_chain simple": 10.0, "hoist_chain collision": 1.0}
 
 
-def cases() -> list[tuple[str, str, str, dict[str, str]]]:
-    """(label, world, actuators, world flags) of every benchmark case."""
+def cases() -> list[tuple[str, str, str, ChainConfig | None]]:
+    """(label, world, actuators, world settings) of every benchmark case."""
     pin_actuators = "hydraulic" if "hydraulic" in ACTUATORS else "ideal"
-    return [("empty", "empty", "ideal", {}), ("pin_place", "pin_place", pin_actuators, {}),
-            ("hoist_chain simple", "hoist_chain", "ideal", {"chain": "simple"}),
-            ("hoist_chain collision", "hoist_chain", "ideal", {"chain": "collision"})]
+    return [("empty", "empty", "ideal", None), ("pin_place", "pin_place", pin_actuators, None),
+            ("hoist_chain simple", "hoist_chain", "ideal", ChainConfig(model="simple")),
+            ("hoist_chain collision", "hoist_chain", "ideal", ChainConfig(model="collision"))]
 
 
-def run_case(world: str, actuators: str, flags: dict[str, str], resolver: str, duration_s: float,
+def run_case(world: str, actuators: str, world_config: ChainConfig | None, resolver: str, duration_s: float,
              record_dir: Path) -> dict[str, float | str | bool]:
     """One recorded headless session; its real-time factors and task outcome."""
+    model = "default" if world_config is None else world_config.model
     cfg = SessionConfig(world=world, actuators=actuators, resolver=resolver, duration_s=duration_s,
-                        record_path=record_dir / f"{world}-{'-'.join(flags.values()) or 'default'}.rrd",
-                        extra=argparse.Namespace(**flags))
+                        record_path=record_dir / f"{world}-{model}.rrd", world_config=world_config)
     cpu0 = time.process_time()
     with Session(cfg) as session:
         m = session.run()
@@ -64,10 +65,10 @@ def main(argv: list[str]) -> int:
     args = parser.parse_args(argv)
     results: dict[str, dict[str, float | str | bool]] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for label, world, actuators, flags in cases():
+        for label, world, actuators, world_config in cases():
             if args.only is not None and label != args.only:
                 continue
-            runs = [run_case(world, actuators, flags, args.resolver, args.duration, Path(tmp))
+            runs = [run_case(world, actuators, world_config, args.resolver, args.duration, Path(tmp))
                     for _ in range(max(1, args.repeats))]
             best = runs[int(np.argsort([r["real_time_factor"] for r in runs])[len(runs) // 2])]
             results[label] = {**best, "goal_rtf": GOALS[label]}
