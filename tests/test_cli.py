@@ -4,8 +4,10 @@ spellings as deprecated aliases, and one-line errors naming the flag for every o
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
+import time
 import types
 import typing
 from collections.abc import Iterator
@@ -223,3 +225,24 @@ def test_subcommands_and_emulators_are_listed(capsys) -> None:
     assert main(["bench", "--help"]) == 0
     assert "core, resolvers, hydraulics, worlds, feedback" in capsys.readouterr().out
     assert main(["emulate", "keyboard"]) == 2
+
+
+def test_a_one_tick_session_prints_its_summary(capsys) -> None:
+    assert main(["--headless", "--duration", "0.01", "--no-progress"]) == 0  # issue 15: it crashed here
+    out = capsys.readouterr().out
+    assert "1 ticks, end: duration" in out and "off-axis ratio n/a" in out  # the arm has not moved yet
+
+
+def test_an_interrupted_session_exits_130_after_its_summary(tmp_path) -> None:
+    rrd = tmp_path / "a b.rrd"
+    proc = subprocess.Popen([sys.executable, "main.py", "--headless", "--actuators", "ideal", "--duration", "300",
+                             "--no-progress", "--no-compact", "--record", str(rrd)], cwd=ROOT, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    while not rrd.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "end: interrupted" in out and f"rerun '{rrd}'" in out

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import sys
 from collections.abc import Callable
 
@@ -58,6 +59,11 @@ def config_from_args(argv: list[str]) -> SessionConfig:
     return cfg
 
 
+def _shown(value: float | None, spec: str) -> str:
+    """``value`` formatted with ``spec``, or "n/a" for a metric a short session could not measure."""
+    return "n/a" if value is None else format(value, spec)
+
+
 def run_session(cfg: SessionConfig) -> dict:
     """Run one session, write its metrics file, print a summary."""
     from app.operator.hooks import build_hooks, finish_recording, stop_hook
@@ -77,21 +83,22 @@ def run_session(cfg: SessionConfig) -> dict:
         shutdown.restore(previous)
     track = metrics["twist_tracking"]
     print(f"{cfg.world}/{cfg.driver}/{cfg.resolver}/{cfg.actuators}: {metrics['sim_time_s']:.2f} s simulated in "
-          f"{metrics['wall_time_s']:.2f} s ({metrics['real_time_factor']:.1f}x real time), "
+          f"{metrics['wall_time_s']:.2f} s ({_shown(metrics['real_time_factor'], '.1f')}x real time), "
           f"{metrics['control_ticks']} ticks, end: {metrics['end_reason']}")
     if track["mean_cosine"] is not None:
-        print(f"twist tracking: mean cosine {track['mean_cosine']:.5f}, off-axis ratio {track['off_axis_ratio']:.4f}; "
-              f"peak joint speed {100 * metrics['max_joint_speed_ratio']:.0f}% of limit; "
+        print(f"twist tracking: mean cosine {_shown(track['mean_cosine'], '.5f')}, off-axis ratio "
+              f"{_shown(track['off_axis_ratio'], '.4f')}; peak joint speed "
+              f"{_shown(100 * metrics['max_joint_speed_ratio'], '.0f')}% of limit; "
               f"rejected commands {metrics['rejected_commands']}")
     if cfg.world != "empty":
         print(f"task: success {metrics['success']}, completion {metrics['completion_time_s']} s, time to grasp "
-              f"{metrics['time_to_grasp_s']} s, tool path {metrics['tool_path_m']:.2f} m, collisions "
-              f"{metrics['collisions']}, peak contact {metrics['peak_contact_force_N']:.0f} N, "
+              f"{metrics['time_to_grasp_s']} s, tool path {_shown(metrics['tool_path_m'], '.2f')} m, collisions "
+              f"{metrics['collisions']}, peak contact {_shown(metrics['peak_contact_force_N'], '.0f')} N, "
               f"drops {metrics['drops']}")
     if cfg.metrics_path is not None:
         print(f"metrics: {cfg.metrics_path}")
     if cfg.record_path is not None:
-        print(f"recording: {cfg.record_path}  (open it with: rerun {cfg.record_path})")
+        print(f"recording: {cfg.record_path}  (open it with: rerun {shlex.quote(str(cfg.record_path))})")
     return metrics
 
 
@@ -101,10 +108,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if argv and argv[0] in SUBCOMMANDS:
             return int(SUBCOMMANDS.get(argv[0])(argv[1:]))
-        run_session(config_from_args(argv))
+        metrics = run_session(config_from_args(argv))
     except HmmError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # a signal before the session started
         return 130
-    return 0
+    return 130 if metrics["end_reason"] == "interrupted" else 0  # stopped by a signal: complete outputs, exit 130

@@ -189,6 +189,9 @@ class SessionConfig(Settings):
         if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
             raise ConfigError(f"--physics-hz ({self.physics_hz:g}) must be a whole multiple of --loop-hz "
                               f"({self.loop_hz:g})")
+        if self.duration_s is not None and self.duration_s < self.loop_dt_s - 1e-12:
+            raise ConfigError(f"--duration {self.duration_s:g} s is shorter than one control tick "
+                              f"({self.loop_dt_s:g} s at --loop-hz {self.loop_hz:g})")
         if self.gui and self.headless:
             raise ConfigError("--gui needs interactive mode; drop --headless")
         rate = self.recording.record_hz

@@ -1,4 +1,4 @@
-"""Chain links, their layout and the contract of the two chain models (``--chain collision|simple``).
+"""Chain links, their layout and the contract of the two chain models (``--hoist-chain collision|simple``).
 
 A link is a rounded rectangular ring of four capsules in its local y-z plane (long axis z). Consecutive links
 are turned 90 degrees about the chain axis; hanging taut, their centres are one pitch apart

@@ -51,7 +51,7 @@ class HydraulicActuators(Actuator):
         MODELS.get(self.model_name)
         CONTROLLERS.get(controller)
         if not control_hz > 0:
-            raise ConfigError(f"control_hz must be > 0 [Hz], got {control_hz!r}")
+            raise ConfigError(f"--control-hz must be > 0 [Hz], got {control_hz!r}")
         self.controller_name, self.control_hz, self.seed = controller, float(control_hz), seed
         self._cmd = JointCommand(qd=np.zeros(0))
         self._events: list[tuple[str, str]] = []
@@ -67,7 +67,7 @@ class HydraulicActuators(Actuator):
     def attach(self, sim: Sim) -> None:
         robot, cfg = sim.robot, self.config
         if self.control_hz > 1.0 / sim.dt_s + 1e-9:
-            raise ConfigError(f"control_hz {self.control_hz:g} exceeds the physics rate {1.0 / sim.dt_s:g} Hz; "
+            raise ConfigError(f"--control-hz {self.control_hz:g} exceeds the physics rate {1.0 / sim.dt_s:g} Hz; "
                               "lower --control-hz or raise --physics-hz")
         n, grip = robot.n, bool(sim.finger_ids)
         self.n, self.k = n, n + int(grip)
