@@ -8,15 +8,14 @@ import signal
 import subprocess
 import sys
 import time
-import types
 import typing
 from collections.abc import Iterator
-from dataclasses import fields
 from pathlib import Path
 
 import pytest
 
 from app.actuation.actuators.config import HydraulicConfig
+from app.cli.flags import walk
 from app.cli.main import main
 from app.cli.parser import PLUGIN_FIELDS, parse_config
 from app.core.config import CameraConfig, InjectionConfig, SafetyConfig, SessionConfig
@@ -139,15 +138,8 @@ def test_old_spellings_still_work_with_one_deprecation_line(capsys, selector, ol
 
 def _walk(cls: type[Settings]) -> Iterator[tuple[type[Settings], str, Flag, bool]]:
     """(settings class, field, flag, integer-valued) of every flag of ``cls``, nested classes included."""
-    hints = typing.get_type_hints(cls)
-    for f in fields(cls):
-        tp = hints[f.name]
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        tp = args[0] if typing.get_origin(tp) in (types.UnionType, typing.Union) and len(args) == 1 else tp
-        if isinstance(tp, type) and issubclass(tp, Settings):
-            yield from _walk(tp)
-        elif (flag := f.metadata.get("flag")) is not None and flag.name:
-            yield cls, f.name, flag, tp is int or (typing.get_origin(tp) is tuple and typing.get_args(tp)[0] is int)
+    for owner, name, flag, tp in walk(cls):
+        yield owner, name, flag, tp is int or (typing.get_origin(tp) is tuple and typing.get_args(tp)[0] is int)
 
 
 def _flags(cls: type[Settings]) -> list[Flag]:

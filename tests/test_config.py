@@ -15,7 +15,7 @@ import pytest
 from app.actuation.actuators import ACTUATORS
 from app.actuation.actuators.config import HYDRAULIC_MODELS, HydraulicConfig
 from app.actuation.controllers import CONTROLLERS
-from app.cli.flags import flag_names
+from app.cli.flags import flag_names, walk
 from app.cli.parser import PLUGIN_FIELDS
 from app.control.resolvers import RESOLVERS
 from app.core.config import GRASP_MODES, CameraConfig, GraspConfig, SafetyConfig, SessionConfig
@@ -142,19 +142,8 @@ def test_plugin_flags_carry_their_prefix_and_never_collide() -> None:
             for flag in flag_names(cls) if cls is not None else ():
                 assert flag not in seen, f"{flag} of {selector} {plugin} is also a flag of {seen[flag]}"
                 seen[flag] = f"{selector} {plugin}"
-                old = flag in {alias for f in _all_flags(cls) for alias in f.aliases}
+                old = flag in {alias for _, _, f, _ in walk(cls) for alias in f.aliases}
                 assert old or flag.startswith(PREFIXES[selector, plugin]), f"{flag} lacks its plugin's prefix"
-
-
-def _all_flags(cls: type) -> list[Flag]:
-    out = []
-    for f in fields(cls):
-        if f.default_factory is not None and isinstance(f.default_factory, type) and hasattr(
-                f.default_factory, "__dataclass_fields__"):
-            out += _all_flags(f.default_factory)
-        elif f.metadata.get("flag") is not None:
-            out.append(f.metadata["flag"])
-    return out
 
 
 def test_session_defaults_are_the_command_line_defaults() -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import enum
+import functools
 import sys
 import types
 import typing
@@ -31,15 +32,33 @@ def dest_of(flag: Flag) -> str:
     return flag.name.lstrip("-").replace("-", "_")
 
 
-def _hints(cls: type) -> dict[str, Any]:
-    return typing.get_type_hints(cls)
-
-
 def _strip_optional(tp: Any) -> Any:
     if isinstance(tp, types.UnionType) or typing.get_origin(tp) is typing.Union:
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         return args[0] if len(args) == 1 else tp
     return tp
+
+
+@functools.cache
+def _fields(cls: type[Settings]) -> tuple[tuple[Field, Any, Flag | None], ...]:
+    """(field, type without Optional, its Flag or None) of every field of ``cls``."""
+    hints = typing.get_type_hints(cls)
+    return tuple((f, _strip_optional(hints[f.name]), f.metadata.get("flag")) for f in fields(cls))
+
+
+def _nested(tp: Any) -> bool:
+    return isinstance(tp, type) and issubclass(tp, Settings)
+
+
+def walk(cls: type[Settings]) -> list[tuple[type[Settings], str, Flag, Any]]:
+    """(settings class, field name, flag, value type) of every command-line field of ``cls``, nested included."""
+    out = []
+    for f, tp, flag in _fields(cls):
+        if _nested(tp):
+            out += walk(tp)
+        elif flag is not None and flag.name:
+            out.append((cls, f.name, flag, tp))
+    return out
 
 
 def _numbers(kind: Callable[[str], Any]) -> Callable[[str], tuple]:
@@ -123,9 +142,8 @@ class _Store(argparse.Action):
         setattr(namespace, self.dest, self.const if self.nargs == 0 else values)
 
 
-def _add(group: argparse._ArgumentGroup, f: Field, flag: Flag, tp: Any) -> None:
+def _add(group: argparse._ArgumentGroup, f: Field, flag: Flag, base: Any) -> None:
     default = _default(f, flag)
-    base = _strip_optional(tp)
     if base is bool:
         kwargs: dict[str, Any] = {"nargs": 0, "const": not default}
         text = flag.help
@@ -150,41 +168,27 @@ def add_settings(parser: argparse.ArgumentParser, cls: type[Settings], title: st
     """Add the flags of ``cls`` (and of its nested settings classes) to ``parser`` in a group titled ``title``
     (default ``cls.TITLE``; a nested class without a title joins its parent's group); fields without a flag are
     not on the command line."""
-    hints = _hints(cls)
     if group is None or cls.TITLE or title:
         group = parser.add_argument_group(title or cls.TITLE or None)
-    for f in fields(cls):
-        tp = _strip_optional(hints[f.name])
-        if isinstance(tp, type) and issubclass(tp, Settings):
+    for f, tp, flag in _fields(cls):
+        if _nested(tp):
             add_settings(parser, tp, group=group)
-            continue
-        flag = f.metadata.get("flag")
-        if flag is not None and flag.name:
-            _add(group, f, flag, hints[f.name])
+        elif flag is not None and flag.name:
+            _add(group, f, flag, tp)
 
 
 def flag_names(cls: type[Settings]) -> list[str]:
     """Every flag and alias of ``cls`` (nested classes included)."""
-    out: list[str] = []
-    hints = _hints(cls)
-    for f in fields(cls):
-        tp = _strip_optional(hints[f.name])
-        if isinstance(tp, type) and issubclass(tp, Settings):
-            out += flag_names(tp)
-        elif (flag := f.metadata.get("flag")) is not None and flag.name:
-            out += [flag.name, *flag.aliases]
-    return out
+    return [name for _, _, flag, _ in walk(cls) for name in (flag.name, *flag.aliases)]
 
 
 def settings_values(cls: type[Settings], args: argparse.Namespace) -> dict[str, Any]:
     """Constructor arguments of ``cls`` from parsed flags (nested settings built; fields without flags left out)."""
-    hints = _hints(cls)
     values: dict[str, Any] = {}
-    for f in fields(cls):
-        tp = _strip_optional(hints[f.name])
-        if isinstance(tp, type) and issubclass(tp, Settings):
+    for f, tp, flag in _fields(cls):
+        if _nested(tp):
             values[f.name] = build_settings(tp, args)
-        elif (flag := f.metadata.get("flag")) is not None and flag.name and hasattr(args, dest_of(flag)):
+        elif flag is not None and flag.name and hasattr(args, dest_of(flag)):
             values[f.name] = getattr(args, dest_of(flag))
     return values
 

@@ -52,7 +52,7 @@ def has_display() -> bool:
 
 def config_from_args(argv: list[str]) -> SessionConfig:
     """Parse and validate a session command line into a SessionConfig (``--help`` prints help and exits)."""
-    cfg = parse_config(argv)
+    cfg = parse_config(argv, tuple(SUBCOMMANDS.names()))
     if not cfg.headless and not has_display():
         raise DisplayError("interactive mode needs a display and none was found (DISPLAY is unset); "
                            "run with --headless, or start an X server")

@@ -31,8 +31,9 @@ PLUGIN_FIELDS: dict[str, tuple[Registry, str]] = {
     "driver": (DRIVERS, "driver_config"),
     "actuators": (ACTUATORS, "actuator_config"),
 }
-NAMED = {"resolver": RESOLVERS, "controller": CONTROLLERS,
-         **{name: registry for name, (registry, _) in PLUGIN_FIELDS.items()}}
+# every SessionConfig field naming a registered plugin -> its registry (listed in the epilog, checked at parse)
+NAMED: dict[str, Registry] = {"resolver": RESOLVERS, "controller": CONTROLLERS,
+                              **{name: registry for name, (registry, _) in PLUGIN_FIELDS.items()}}
 
 
 def _default(name: str) -> Any:
@@ -53,15 +54,15 @@ def _plugin_title(cls: type, flag: str, name: str) -> str:
     return f"{cls.TITLE or name} ({flag} {name})"
 
 
-def build_parser(chosen: dict[str, str] | None = None) -> argparse.ArgumentParser:
-    """Phase two: the session flags and those of the ``chosen`` plugins (field -> name; default: the defaults).
-    Unknown plugin names raise UnknownNameError listing the valid ones."""
+def build_parser(chosen: dict[str, str] | None = None, subcommands: tuple[str, ...] = ()) -> argparse.ArgumentParser:
+    """Phase two: the session flags and those of the ``chosen`` plugins (field -> name; default: the defaults);
+    ``subcommands`` are named in the description. Unknown plugin names raise UnknownNameError."""
     chosen = {name: _default(name) for name in PLUGIN_FIELDS} | (chosen or {})
     listing = "; ".join(f"{flag_of(SessionConfig, n).name}: {', '.join(r.names())}" for n, r in NAMED.items())
     p = argparse.ArgumentParser(
         prog="python main.py", allow_abbrev=False,
-        description="Teleoperate a simulated 7-axis hydraulic manipulator. Subcommands: 'bench ...', "
-        "'emulate ...', 'report ...', 'repair ...', 'review ...' (each with --help).",
+        description="Teleoperate a simulated 7-axis hydraulic manipulator." + (
+            " Subcommands (each with --help): " + ", ".join(f"'{n} ...'" for n in subcommands) if subcommands else ""),
         epilog=f"{listing}. Flags of another world, driver or actuator backend: add it, e.g. python main.py "
         "--driver phone --help.")
     add_settings(p, SessionConfig, title="session")
@@ -96,10 +97,10 @@ def _reject(parser: argparse.ArgumentParser, unknown: list[str], chosen: dict[st
     parser.error(f"unrecognized arguments: {' '.join(unknown)}")
 
 
-def parse_config(argv: list[str]) -> SessionConfig:
+def parse_config(argv: list[str], subcommands: tuple[str, ...] = ()) -> SessionConfig:
     """The validated SessionConfig of a session command line (``--help`` prints help and exits)."""
     chosen = choices(argv)
-    parser = build_parser(chosen)
+    parser = build_parser(chosen, subcommands)
     args, unknown = parser.parse_known_args(argv)
     if unknown:
         _reject(parser, unknown, chosen)
@@ -109,6 +110,6 @@ def parse_config(argv: list[str]) -> SessionConfig:
     for name, (registry, config_field) in PLUGIN_FIELDS.items():
         cls = registry.config_class(values[name])
         values[config_field] = None if cls is None else build_settings(cls, args)
-    RESOLVERS.require(values["resolver"])
-    CONTROLLERS.require(values["controller"])
+    for name, registry in NAMED.items():
+        registry.require(values[name])
     return SessionConfig(**values)
