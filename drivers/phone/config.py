@@ -14,8 +14,9 @@ class PhoneConfig(Settings):
     """UDP endpoint, pairing key, arrow mapping and watchdog of the phone driver."""
 
     TITLE = "phone driver"
-    bind: str = setting("0.0.0.0", "--phone-bind", "address to listen on for phone packets (127.0.0.1 for this "
-                        "machine only)", aliases=("--udp-bind",), metavar="ADDR")
+    bind: str = setting("0.0.0.0", "--phone-bind", "address to listen on for phone packets (default 0.0.0.0: every "
+                        "interface, so the first sender on the network pairs unless --phone-pair-key is set; "
+                        "127.0.0.1: this machine only)", aliases=("--udp-bind",), metavar="ADDR")
     port: int = setting(5555, "--phone-port", "UDP port for phone packets (0: any free port)", ge=0, le=65535,
                         aliases=("--udp-port",))
     pair_key: str | None = setting(None, "--phone-pair-key", "shared secret: accept only packets signed with "
