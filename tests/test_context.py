@@ -44,7 +44,7 @@ def test_hooks_get_info_and_a_frozen_context_in_order_and_can_stop_the_run() -> 
     order: list[str] = []
     first, second = Log("first", order), Log("second", order, stop_at=4)
     driver = ConstantDriver(enable=True, twist=(0.2, 0, 0, 0, 0, 0))
-    with Session(SessionConfig(duration_s=5.0), driver=driver, hooks=[first, second]) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=5.0), driver=driver, hooks=[first, second]) as session:
         info = first.info
         assert info is second.info and isinstance(info.sink, NullSink)  # no recording: a sink that keeps nothing
         assert info.joint_names == tuple(session.robot.joint_names) and info.driver_name == "constant"
@@ -94,7 +94,8 @@ def test_console_feeds_the_keys_a_driver_asked_for() -> None:
     from app.operator.console import ConsoleHook
 
     driver = Keys()
-    with Session(SessionConfig(duration_s=None, headless=False), driver=driver, hooks=[ConsoleHook()]) as session:
+    cfg = SessionConfig(actuators="ideal", duration_s=None, headless=False)
+    with Session(cfg, driver=driver, hooks=[ConsoleHook()]) as session:
         def post(kind: int, key: int) -> frozenset[str]:
             pygame.event.post(pygame.event.Event(kind, key=key, mod=0))
             session.tick()

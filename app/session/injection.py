@@ -117,7 +117,7 @@ class InjectedDriver(Driver):
 
 def inject(driver: Driver, cfg: SessionConfig) -> InjectedDriver | None:
     """``driver`` behind the link ``cfg`` asks for (``--inject-*`` flags, [ms]), or None when it asks for none."""
-    delay, jitter, loss = (getattr(cfg.extra, k, 0.0) for k in ("inject_delay", "inject_jitter", "inject_loss"))
-    if not (delay or jitter or loss):
+    link = cfg.injection
+    if not link.active:
         return None
-    return InjectedDriver(driver, delay / 1e3, jitter / 1e3, loss, cfg.seed)
+    return InjectedDriver(driver, link.delay_ms / 1e3, link.jitter_ms / 1e3, link.loss, cfg.seed)
