@@ -3,7 +3,8 @@
 Both legs run the same spec (``--runs`` scripted sessions of ``--world`` with ideal actuators, differing by
 seed) through the sweep's own runner into fresh folders: one with ``--workers 1`` (one sequential session
 process after another), one with ``--workers N`` (default 2). Reported: wall time, sessions per minute, and the
-speed-up ratio (ideal: N on an otherwise idle machine with N free cores; sessions are single-threaded).
+speed-up ratio (ideal: N on an otherwise idle machine with N free cores; sessions are single-threaded), with
+the CPU time per session and the load average before each leg: other load on the machine shrinks the ratio.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from __future__ import annotations
 import argparse
 import io
 import json
+import os
+import resource
 import tempfile
 import time
 import tomllib
@@ -23,12 +26,17 @@ from app.tools.sweep.spec import parse_spec
 def leg(spec_text: str, workers: int, folder: Path) -> dict[str, float]:
     """One sweep of the spec on ``workers`` local workers: wall time [s], sessions per minute, failures."""
     spec = parse_spec(tomllib.loads(spec_text), folder / "bench.toml")
+    load = os.getloadavg()[0]
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     with local_pool(workers) as pool:
         counts = run_sweep(spec, folder / f"out-{workers}", pool, io.StringIO())
     wall = time.perf_counter() - start
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
     return {"workers": workers, "sessions": counts["ran"], "failed": counts["failed"], "wall_s": wall,
-            "sessions_per_min": 60.0 * counts["ran"] / wall}
+            "sessions_per_min": 60.0 * counts["ran"] / wall, "cpu_s_per_session": cpu / max(counts["ran"], 1),
+            "load_before": load}
 
 
 def main(argv: list[str]) -> int:
@@ -49,10 +57,14 @@ def main(argv: list[str]) -> int:
         legs = [leg(text, 1, Path(scratch)), leg(text, args.workers, Path(scratch))]
     ratio = legs[1]["sessions_per_min"] / legs[0]["sessions_per_min"]
     print(f"{args.runs} sessions of {args.world} (scripted, ideal actuators) per leg\n")
-    print("| workers | sessions | failed | wall [s] | sessions / min |\n|---|---|---|---|---|")
+    print("| workers | sessions | failed | wall [s] | sessions / min | CPU [s] / session | load average before |\n"
+          "|---|---|---|---|---|---|---|")
     for r in legs:
-        print(f"| {r['workers']} | {r['sessions']} | {r['failed']} | {r['wall_s']:.1f} | {r['sessions_per_min']:.1f} |")
-    print(f"\nspeed-up of {args.workers} workers over one sequential process: {ratio:.2f}x (ideal {args.workers}x)")
+        print(f"| {r['workers']} | {r['sessions']} | {r['failed']} | {r['wall_s']:.1f} | {r['sessions_per_min']:.1f} "
+              f"| {r['cpu_s_per_session']:.2f} | {r['load_before']:.1f} |")
+    print(f"\nspeed-up of {args.workers} workers over one sequential process: {ratio:.2f}x (ideal {args.workers}x "
+          f"with {args.workers} idle cores; this machine has {os.cpu_count()} cores and a load average of "
+          f"{os.getloadavg()[0]:.1f})")
     if args.json is not None:
         args.json.write_text(json.dumps({"legs": legs, "ratio": ratio}, indent=2) + "\n")
     return 1 if any(r["failed"] for r in legs) else 0
