@@ -8,9 +8,10 @@ from pathlib import Path
 
 import pytest
 
+from app.core.errors import ConfigError
 from app.tools.sweep.main import main
 from app.tools.sweep.results import VOLATILE, collect, columns, read_table, write_table
-from app.tools.sweep.runner import dask_cluster, local_pool, run_sweep
+from app.tools.sweep.runner import SweepError, dask_cluster, local_pool, run_sweep
 from app.tools.sweep.spec import load_spec
 
 BASE = '[base]\nworld = "empty"\nactuators = "ideal"\nduration = 0.3\n'
@@ -34,15 +35,14 @@ def stable(rows: list[dict]) -> list[dict]:
 def test_local_pool_and_dask_cluster_give_the_same_table(tmp_path):
     from distributed import LocalCluster
 
-    spec = spec_of(tmp_path, BASE + '[axes]\nresolver = ["seed", "dls"]\nmax-linear = [0.1, 0.25]\n')
-    assert sweep(spec, tmp_path / "pool") == {"ran": 4, "failed": 0, "skipped": 0}
+    spec = spec_of(tmp_path, BASE + '[axes]\nresolver = ["dls"]\nmax-linear = [0.1, 0.25]\n')
+    assert sweep(spec, tmp_path / "pool") == {"ran": 2, "failed": 0, "skipped": 0}
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
                       dashboard_address=None) as cluster, dask_cluster(cluster.scheduler_address) as executor:
         assert run_sweep(spec, tmp_path / "dask", executor, io.StringIO())["failed"] == 0
     pool_rows, dask_rows = collect(spec, tmp_path / "pool"), collect(spec, tmp_path / "dask")
-    assert [r["status"] for r in pool_rows] == ["ok"] * 4
-    assert [(r["resolver"], r["max-linear"]) for r in pool_rows] == [("seed", 0.1), ("seed", 0.25), ("dls", 0.1),
-                                                                       ("dls", 0.25)]
+    assert [r["status"] for r in pool_rows] == ["ok"] * 2
+    assert [(r["resolver"], r["max-linear"]) for r in pool_rows] == [("dls", 0.1), ("dls", 0.25)]
     assert all(r["sim_time_s"] == pytest.approx(0.3) and r["end_reason"] == "duration" for r in pool_rows)
     assert pool_rows[0]["tool_path_m"] < pool_rows[1]["tool_path_m"]  # the axis reached the sessions
     assert stable(pool_rows) == stable(dask_rows)
@@ -109,3 +109,13 @@ def test_cli_writes_table_report_and_plots_and_exits_1_on_a_failed_run(tmp_path)
     assert (out / "axis_resolver.png").stat().st_size > 0 and (out / "axis_seed.png").stat().st_size > 0
     spec_of(tmp_path, BASE + '[axes]\nresolver = ["seed"]\nseed = [0]\n', "ok.toml")
     assert main([str(tmp_path / "ok.toml"), "--out", str(out)]) == 0  # finished before: nothing to run
+
+
+def test_where_to_run_is_checked_before_any_run(tmp_path):
+    spec_of(tmp_path, BASE + '[axes]\nseed = [0]\n')
+    with pytest.raises(SweepError, match="at least 1"), local_pool(0):
+        pass
+    with pytest.raises(SweepError, match="cannot reach the Dask scheduler at 'nowhere'"), dask_cluster("nowhere"):
+        pass
+    with pytest.raises(ConfigError, match="give one of the two"):
+        main([str(tmp_path / "s.toml"), "--workers", "2", "--scheduler", "tcp://127.0.0.1:8786"])

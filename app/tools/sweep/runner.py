@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ThreadPoolExecutor, as_completed
@@ -55,6 +56,9 @@ def dask_cluster(address: str) -> Iterator[Executor]:
         raise SweepError(f"cannot reach the Dask scheduler at {address!r} ({exc}); start one with `dask scheduler` "
                          "and workers with `dask worker ADDRESS` from the repository root") from None
     with client:
+        if not client.scheduler_info().get("workers"):
+            print(f"sweep: the scheduler at {address} has no workers yet; runs start when `dask worker {address}` "
+                  "joins", file=sys.stderr)
         yield client.get_executor(pure=False)
 
 
