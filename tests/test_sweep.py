@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import io
 import json
+import os
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -38,8 +42,8 @@ def test_local_pool_and_dask_cluster_give_the_same_table(tmp_path):
     spec = spec_of(tmp_path, BASE + '[axes]\nresolver = ["dls"]\nmax-linear = [0.1, 0.25]\n')
     assert sweep(spec, tmp_path / "pool") == {"ran": 2, "failed": 0, "skipped": 0}
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
-                      dashboard_address=None) as cluster, dask_cluster(cluster.scheduler_address) as executor:
-        assert run_sweep(spec, tmp_path / "dask", executor, io.StringIO())["failed"] == 0
+                      dashboard_address=None) as cluster, dask_cluster(cluster.scheduler_address) as submit:
+        assert run_sweep(spec, tmp_path / "dask", submit, io.StringIO())["failed"] == 0
     pool_rows, dask_rows = collect(spec, tmp_path / "pool"), collect(spec, tmp_path / "dask")
     assert [r["status"] for r in pool_rows] == ["ok"] * 2
     assert [(r["resolver"], r["max-linear"]) for r in pool_rows] == [("dls", 0.1), ("dls", 0.25)]
@@ -55,6 +59,34 @@ def test_local_pool_and_dask_cluster_give_the_same_table(tmp_path):
     assert argv[argv.index("--metrics-out") + 1] == str((run / "metrics.json").resolve())
     assert json.loads((run / "commands.jsonl").read_text().split("\n", 1)[0])["format"] == "hmm-commands"
     assert "end: duration" in (run / "stdout.txt").read_text()
+
+
+def test_cli_on_a_dask_scheduler_and_worker_started_outside_the_repository(tmp_path):
+    """`dask scheduler` and `dask worker` processes whose Python path does not hold this project run the sweep."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    address_file = tmp_path / "scheduler.json"
+    common = ["--no-dashboard", "--host", "127.0.0.1"]
+    scheduler = subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--port", "0", "--scheduler-file",
+                                  str(address_file), *common], cwd=tmp_path, env=env, stderr=subprocess.DEVNULL)
+    worker = None
+    try:
+        deadline = time.monotonic() + 60
+        while not address_file.is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        worker = subprocess.Popen([sys.executable, "-m", "dask", "worker", "--scheduler-file", str(address_file),
+                                   "--nthreads", "2", "--no-nanny", *common], cwd=tmp_path, env=env,
+                                  stderr=subprocess.DEVNULL)
+        address = json.loads(address_file.read_text())["address"]
+        spec_of(tmp_path / "spec", BASE + '[axes]\nmax-linear = [0.1, 0.25]\n')
+        assert main([str(tmp_path / "spec" / "s.toml"), "--scheduler", address, "--out", str(tmp_path / "out")]) == 0
+    finally:
+        for process in (worker, scheduler):
+            if process is not None:
+                process.terminate()
+                process.wait(timeout=30)
+    rows = read_table(tmp_path / "out" / "results.parquet")
+    assert [(r["status"], r["max-linear"], r["end_reason"]) for r in rows] == [("ok", 0.1, "duration"),
+                                                                               ("ok", 0.25, "duration")]
 
 
 def test_resume_runs_only_what_is_missing_and_failed_runs_are_recorded(tmp_path):

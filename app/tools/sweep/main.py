@@ -61,8 +61,8 @@ def main(argv: list[str]) -> int:
     backend, option = ("dask", args.scheduler) if args.scheduler else ("pool", args.workers or os.cpu_count() or 1)
     counts = {"ran": 0, "failed": 0, "skipped": 0}
     try:
-        with BACKENDS[backend](option) as executor:
-            counts = run_sweep(spec, out, executor)
+        with BACKENDS[backend](option) as submit:
+            counts = run_sweep(spec, out, submit)
     except KeyboardInterrupt:
         finish(spec, out, counts)
         print(f"sweep interrupted; the runs that ended are in {out}; run the same command again to finish",

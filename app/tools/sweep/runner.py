@@ -1,11 +1,12 @@
-"""Run a sweep's missing runs on an executor and store each one in ``OUT/runs/KEY/``.
+"""Run a sweep's missing runs on a backend and store each one in ``OUT/runs/KEY/``.
 
-Backends (:data:`BACKENDS`) are context managers that give a ``concurrent.futures.Executor``:
+Backends (:data:`BACKENDS`) are context managers that give a ``submit(task) -> Future`` function:
 
 * ``pool`` (default): N runs at a time on this machine; each run is a session process supervised by a pool
   thread (a thread, not a process, waits on each child: nothing else happens in the supervisor);
 * ``dask``: the runs are submitted to a ``dask.distributed`` scheduler (``dask scheduler`` / ``dask worker``
-  started by hand, over SSH or by a job queue); its workers must run from a checkout of the same code.
+  started by hand, over SSH or by a job queue). The worker code travels by value, so the scheduler and workers
+  need only the project's Python packages, and a checkout to start sessions from (see :mod:`.task`).
 
 A run folder appears only once its run has ended (written aside, then renamed): ``status.json`` says whether it
 succeeded and why not; a re-run skips the runs whose folder says they succeeded and runs the others again.
@@ -13,12 +14,13 @@ succeeded and why not; a re-run skips the runs whose folder says they succeeded 
 
 from __future__ import annotations
 
+import functools
 import json
 import shutil
 import sys
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import Executor, Future, ThreadPoolExecutor, as_completed
+from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from contextlib import AbstractContextManager, contextmanager
 from pathlib import Path
 from typing import Any, TextIO
@@ -36,17 +38,39 @@ class SweepError(HmmError):
     """The sweep cannot run where it was asked to (an unreachable scheduler, a bad worker count)."""
 
 
+Submit = Callable[[RunTask], Future]
+
+
 @contextmanager
-def local_pool(workers: int) -> Iterator[Executor]:
+def local_pool(workers: int) -> Iterator[Submit]:
     """``workers`` sessions at a time on this machine."""
     if workers < 1:
         raise SweepError(f"--workers must be at least 1, got {workers}")
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="sweep") as pool:
-        yield pool
+        yield lambda task: pool.submit(execute, task)
+
+
+class ByValue:
+    """A callable that unpickles as ``fn`` pickled by value (cloudpickle): a Dask scheduler or worker that cannot
+    import this project can still run it (it only needs cloudpickle, which Dask brings)."""
+
+    def __init__(self, fn: Callable[[], Any]) -> None:
+        self.fn = fn
+
+    def __call__(self) -> Any:
+        return self.fn()
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        import cloudpickle
+
+        from app.tools.sweep import task
+
+        cloudpickle.register_pickle_by_value(task)
+        return cloudpickle.loads, (cloudpickle.dumps(self.fn),)
 
 
 @contextmanager
-def dask_cluster(address: str) -> Iterator[Executor]:
+def dask_cluster(address: str) -> Iterator[Submit]:
     """The workers of the Dask scheduler at ``address`` (``tcp://HOST:8786``); as many runs as their threads."""
     from distributed import Client
 
@@ -59,10 +83,11 @@ def dask_cluster(address: str) -> Iterator[Executor]:
         if not client.scheduler_info().get("workers"):
             print(f"sweep: the scheduler at {address} has no workers yet; runs start when `dask worker {address}` "
                   "joins", file=sys.stderr)
-        yield client.get_executor(pure=False)
+        executor = client.get_executor(pure=False)
+        yield lambda task: executor.submit(ByValue(functools.partial(execute, task)))
 
 
-BACKENDS: dict[str, Callable[[Any], AbstractContextManager[Executor]]] = {"pool": local_pool, "dask": dask_cluster}
+BACKENDS: dict[str, Callable[[Any], AbstractContextManager[Submit]]] = {"pool": local_pool, "dask": dask_cluster}
 
 
 def run_dir(out: Path, run: Run) -> Path:
@@ -115,11 +140,12 @@ def store(out: Path, run: Run, task: RunTask, outcome: RunOutcome) -> dict[str, 
 
 def _failure(run: Run, exc: BaseException) -> RunOutcome:
     """The outcome of a run whose worker raised (a lost Dask worker, a full disk): recorded like a failed run."""
-    return RunOutcome(run.key, f"the worker failed: {type(exc).__name__}: {exc}", None, 0.0, "?",
+    first = (str(exc).strip().splitlines() or [""])[0]
+    return RunOutcome(run.key, f"the worker failed: {type(exc).__name__}: {first}", None, 0.0, "?",
                       {"stderr.txt": repr(exc).encode()})
 
 
-def run_sweep(spec: SweepSpec, out: Path, executor: Executor, stream: TextIO | None = None) -> dict[str, int]:
+def run_sweep(spec: SweepSpec, out: Path, submit: Submit, stream: TextIO | None = None) -> dict[str, int]:
     """Run every run of ``spec`` that has not succeeded under ``out``; returns counts (ran, failed, skipped).
 
     A failing run is stored with its error and the sweep goes on. Ctrl-C cancels the runs not started yet; the
@@ -131,13 +157,13 @@ def run_sweep(spec: SweepSpec, out: Path, executor: Executor, stream: TextIO | N
     progress = SweepProgress(len(todo), len(spec.runs) - len(todo), stream)
     progress.start()
     tasks = {run.key: make_task(run, spec.timeout_s) for run in todo}
-    futures: dict[Future, Run] = {executor.submit(execute, tasks[run.key]): run for run in todo}
+    futures: dict[Future, Run] = {submit(tasks[run.key]): run for run in todo}
     failed = 0
     try:
         for future in as_completed(futures):
             run = futures[future]
             exc = future.exception()
-            outcome = _failure(run, exc) if exc is not None else future.result()
+            outcome = _failure(run, exc) if exc is not None else RunOutcome(**future.result())
             status = store(out, run, tasks[run.key], outcome)
             failed += not status["ok"]
             progress.update(failed=not status["ok"])

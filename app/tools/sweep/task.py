@@ -1,9 +1,11 @@
 """One sweep run on a worker: a headless session in a fresh process, in a scratch folder, its files sent back.
 
-This module is what a worker executes (a local pool thread or a Dask worker, possibly on another machine),
-so it imports only the standard library. The session is ``python main.py --headless ...`` started from the
-repository this module belongs to; it writes into a temporary folder laid out like the run's folder, and
-:func:`execute` returns every file there, so workers need no filesystem shared with the machine that collects.
+This module is what a worker executes (a local pool thread, or a Dask worker, possibly on another machine, that
+receives it by value and need not import this project), so it imports only the standard library and returns
+plain types. The session is ``python main.py --headless ...`` started from the repository (the collecting
+machine's checkout if the worker sees it at the same path, else the worker's working folder); it writes into a
+temporary folder laid out like the run's folder, and :func:`execute` returns every file there, so workers need
+no filesystem shared with the machine that collects.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[3]  # the repository root (main.py)
 TAIL_CHARS = 4000  # of stdout and stderr kept per run
@@ -38,6 +41,7 @@ class RunTask:
     inputs: tuple[tuple[str, bytes], ...] = ()
     record: bool = False
     timeout_s: float = 600.0
+    root: str = str(ROOT)  # the repository on the machine that made the task
 
     def argv(self, run_dir: Path) -> list[str]:
         """The session's command line with the run's files in ``run_dir`` (without the interpreter)."""
@@ -76,8 +80,21 @@ def _error(returncode: int | None, stderr: str, files: dict[str, bytes], timeout
     return f"interrupted by signal {stop}" if stop is not None else None
 
 
-def execute(task: RunTask) -> RunOutcome:
-    """Run ``task``'s session to completion (or its timeout); never raises for a failing session."""
+def repository(task: RunTask) -> Path | None:
+    """The checkout to start the session from: the task's own if this machine has it, else the working folder."""
+    for folder in (Path(task.root), Path.cwd()):
+        if (folder / "main.py").is_file() and (folder / "app").is_dir():
+            return folder
+    return None
+
+
+def execute(task: RunTask) -> dict[str, Any]:
+    """Run ``task``'s session to completion (or its timeout); the fields of a :class:`RunOutcome`, never raises."""
+    root = repository(task)
+    if root is None:
+        return {"key": task.key, "error": f"no checkout of the simulator at {task.root} or in {Path.cwd()} on "
+                f"{socket.gethostname()}; start the worker from the repository root", "returncode": None,
+                "wall_s": 0.0, "host": socket.gethostname(), "files": {}}
     with tempfile.TemporaryDirectory(prefix=f"sweep-{task.key}-") as scratch:
         run_dir = Path(scratch)
         for rel, content in task.inputs:
@@ -86,7 +103,7 @@ def execute(task: RunTask) -> RunOutcome:
         env = {**ENV_DEFAULTS, **os.environ}
         start = time.perf_counter()
         try:
-            proc = subprocess.run([sys.executable, *task.argv(run_dir)], cwd=ROOT, env=env, capture_output=True,
+            proc = subprocess.run([sys.executable, *task.argv(run_dir)], cwd=root, env=env, capture_output=True,
                                   text=True, errors="replace", timeout=task.timeout_s, stdin=subprocess.DEVNULL)
             returncode, stdout, stderr = proc.returncode, proc.stdout, proc.stderr
         except subprocess.TimeoutExpired as exc:
@@ -98,8 +115,8 @@ def execute(task: RunTask) -> RunOutcome:
                  if p.is_file() and p.relative_to(run_dir).as_posix() not in inputs}
     files["stdout.txt"] = stdout[-TAIL_CHARS:].encode()
     files["stderr.txt"] = stderr[-TAIL_CHARS:].encode()
-    return RunOutcome(task.key, _error(returncode, stderr, files, task.timeout_s), returncode, wall,
-                      socket.gethostname(), files, scratch)
+    return {"key": task.key, "error": _error(returncode, stderr, files, task.timeout_s), "returncode": returncode,
+            "wall_s": wall, "host": socket.gethostname(), "files": files, "scratch": scratch}
 
 
 def _text(data: bytes | str | None) -> str:
