@@ -43,6 +43,7 @@ SUBCOMMANDS.register("emulate", _emulate)
 SUBCOMMANDS.register("report", "app.tools.report:main")
 SUBCOMMANDS.register("repair", "app.recording.repair:main")
 SUBCOMMANDS.register("review", "app.operator.review:main")
+SUBCOMMANDS.register("sweep", "app.tools.sweep.main:main")
 
 
 def has_display() -> bool:
