@@ -70,3 +70,32 @@ def test_metrics_are_written_whole_or_not_at_all(tmp_path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["m.json"]
     with pytest.raises(ConfigError, match="could not be written"):
         write_json_atomic(Path("/proc/m.json"), {"a": 2})
+
+
+def _cli(*argv: str) -> int:
+    from app.cli.main import main
+
+    return main(["--headless", "--world", "empty", "--driver", "scripted", "--actuators", "ideal", "--duration", "0.5",
+                 "--no-progress", *argv])
+
+
+def test_the_cli_refuses_clashes_and_existing_recordings_before_running(tmp_path, capsys) -> None:
+    x = tmp_path / "X.json"
+    assert _cli("--record", str(x), "--metrics-out", str(x)) == 2
+    assert "both name" in capsys.readouterr().err and not x.exists()
+    rec = tmp_path / "R.rrd"
+    assert _cli("--record", str(rec)) == 0
+    before = rec.read_bytes()
+    assert _cli("--record", str(rec)) == 2
+    assert "--overwrite" in capsys.readouterr().err and rec.read_bytes() == before
+    assert _cli("--record", str(rec), "--overwrite") == 0
+    assert not rec.with_name("R.rrd.lock").exists()
+    assert _cli("--driver", "replay", "--replay-from", str(rec), "--record", str(rec), "--overwrite") == 2
+    assert "would overwrite --replay-from" in capsys.readouterr().err
+
+
+def test_an_unusable_metrics_path_fails_before_the_run(tmp_path, capsys) -> None:
+    assert _cli("--metrics-out", str(tmp_path)) == 2
+    assert "is a folder" in capsys.readouterr().err
+    assert _cli("--metrics-out", "/dev/full") == 2
+    assert "not a regular file" in capsys.readouterr().err

@@ -6,11 +6,11 @@ The session's flags are parsed in two phases (:mod:`app.cli.parser`).
 
 from __future__ import annotations
 
-import json
 import os
 import shlex
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 from app.cli.parser import parse_config
 from app.core.config import SessionConfig
@@ -65,23 +65,50 @@ def _shown(value: float | None, spec: str) -> str:
     return "n/a" if value is None else format(value, spec)
 
 
+def check_session_outputs(cfg: SessionConfig) -> None:
+    """Refuse unwritable or clashing outputs, outputs over inputs, and an existing recording without
+    ``--overwrite``, before anything opens (see :mod:`app.recording.outputs`)."""
+    from app.actuation.actuators.config import HydraulicConfig
+    from app.core.command_log import default_log_path, resolve_log_path
+    from app.recording.outputs import check_outputs
+    from drivers.replay import ReplayConfig
+
+    log = cfg.recording.commands_out
+    if log is None and cfg.record_path is not None:
+        log = default_log_path(cfg.record_path)
+    inputs: dict[str, Path | None] = {"--urdf": cfg.urdf}
+    if isinstance(cfg.driver_config, ReplayConfig) and cfg.driver_config.replay_from is not None:
+        inputs["--replay-from"] = Path(cfg.driver_config.replay_from)
+        inputs["--replay-from (its command log)"] = resolve_log_path(Path(cfg.driver_config.replay_from))
+    if isinstance(cfg.actuator_config, HydraulicConfig) and cfg.actuator_config.config_path is not None:
+        inputs["--hydraulics-config"] = Path(cfg.actuator_config.config_path)
+    check_outputs({"--record": cfg.record_path, "--commands-out": log, "--metrics-out": cfg.metrics_path}, inputs,
+                  overwrite=cfg.recording.overwrite, existing_refused=("--record", "--commands-out"))
+
+
 def run_session(cfg: SessionConfig) -> dict:
     """Run one session, write its metrics file, print a summary."""
     from app.operator.hooks import build_hooks, finish_recording, stop_hook
+    from app.recording.outputs import OutputLock, write_json_atomic
     from app.session import stop as shutdown
     from app.session.loop import Session
 
-    hooks = build_hooks(cfg)
-    previous = shutdown.install(stop_hook(hooks))  # SIGINT/SIGTERM end the session after the current tick
+    check_session_outputs(cfg)
+    lock = OutputLock(cfg.record_path) if cfg.record_path is not None else None  # one session per recording
     try:
-        with Session(cfg, hooks=hooks) as session:
-            metrics = session.run()
-        if cfg.metrics_path is not None:  # written before compacting, so a signal there still leaves metrics
-            cfg.metrics_path.parent.mkdir(parents=True, exist_ok=True)
-            cfg.metrics_path.write_text(json.dumps(metrics, indent=2) + "\n")
-        finish_recording(cfg)  # compacts the .rrd in place unless --no-compact
+        hooks = build_hooks(cfg)
+        previous = shutdown.install(stop_hook(hooks))  # SIGINT/SIGTERM end the session after the current tick
+        try:
+            with Session(cfg, hooks=hooks) as session:
+                metrics = session.run()
+            if cfg.metrics_path is not None:  # written before compacting, so a signal there still leaves metrics
+                write_json_atomic(cfg.metrics_path, metrics)
+            finish_recording(cfg)  # compacts the .rrd in place unless --no-compact
+        finally:
+            shutdown.restore(previous)
     finally:
-        shutdown.restore(previous)
+        if lock is not None:
+            lock.close()
     track = metrics["twist_tracking"]
     print(f"{cfg.world}/{cfg.driver}/{cfg.resolver}/{cfg.actuators}: {metrics['sim_time_s']:.2f} s simulated in "
           f"{metrics['wall_time_s']:.2f} s ({_shown(metrics['real_time_factor'], '.1f')}x real time), "

@@ -72,6 +72,8 @@ class RecordingConfig(Settings):
     commands_out: Path | None = setting(None, "--commands-out", "write the operator command stream here (default "
                                         "with --record: REC.commands.jsonl)")
     viewer: bool = setting(False, "--viewer", "also stream the session to a live Rerun viewer")
+    overwrite: bool = setting(False, "--overwrite", "replace an existing --record file and its command log "
+                              "(default: refuse to)")
 
 
 @dataclass(frozen=True)
