@@ -1,0 +1,1 @@
+"""Operator trials end to end: plans, counterbalanced schedules, questionnaires, virtual participants, report."""
