@@ -48,7 +48,7 @@ def _tool(module: str) -> Callable[[list[str]], int]:
 
 SUBCOMMANDS: dict[str, Callable[[list[str]], int]] = {
     "bench": _bench, "emulate": _emulate, "report": _tool("app.tools.report"), "repair": _tool("app.recording.repair"),
-    "review": _tool("app.operator.review")}
+    "review": _tool("app.operator.review"), "study": _tool("app.tools.study.main")}
 
 
 def _floats(text: str) -> tuple[float, ...]:
