@@ -43,7 +43,7 @@ def test_odd_count_uses_two_squares_balanced_together(n: int) -> None:
     pairs = _adjacent_pairs(rows)
     assert set(pairs) == {(a, b) for a in range(n) for b in range(n) if a != b}
     assert set(pairs.values()) == {2}  # every ordered pair adjacent twice over the two blocks
-    assert not set(_adjacent_pairs(rows[:n]).values()) == {1}  # one square alone cannot balance odd n
+    assert set(_adjacent_pairs(rows[:n]).values()) != {1}  # one square alone cannot balance odd n
 
 
 def _plan(**study: object) -> dict:

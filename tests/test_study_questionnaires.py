@@ -8,8 +8,16 @@ import io
 import pytest
 
 from app.tools.study.answering import FormAnswerer, TerminalForm
-from app.tools.study.questionnaires import OVERALL_TEXT, SUS, TLX, TLX_KEYS, AnswerError, Question, sus_score, \
-    tlx_overall
+from app.tools.study.questionnaires import (
+    OVERALL_TEXT,
+    SUS,
+    TLX,
+    TLX_KEYS,
+    AnswerError,
+    Question,
+    sus_score,
+    tlx_overall,
+)
 
 
 def test_sus_and_raw_tlx_scores() -> None:
@@ -17,7 +25,7 @@ def test_sus_and_raw_tlx_scores() -> None:
     assert sus_score([1, 5] * 5) == 0.0
     assert sus_score([3] * 10) == 50.0
     assert sus_score([4, 2, 5, 1, 4, 2, 3, 3, 4, 2]) == 2.5 * (3 + 3 + 4 + 4 + 3 + 3 + 2 + 2 + 3 + 3)
-    with pytest.raises(AnswerError, match="ten responses 1..5"):
+    with pytest.raises(AnswerError, match=r"ten responses 1\.\.5"):
         sus_score([3] * 9)
     assert tlx_overall(dict(zip(TLX_KEYS, (10, 20, 30, 40, 50, 60), strict=True))) == 35.0
     assert [q.anchors for q in TLX][3] == ("Perfect", "Failure")

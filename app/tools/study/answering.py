@@ -110,6 +110,7 @@ class FormAnswerer(Answerer):
 
     def ready(self, text: str) -> None:
         self.form.confirm(text)
+        self.form.close()  # the session's own windows take over until the questions
 
     def trial(self, title: str, metrics: dict[str, Any], task: str) -> dict[str, Any]:
         tlx = ask_all(self.form, f"{title}: NASA-TLX (0-100)", TLX)

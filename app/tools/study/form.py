@@ -3,6 +3,7 @@
 One question at a time. Type the answer and press Enter. On a 0-100 or 1-5 scale, Left/Right also move the
 marker (by 5 on TLX scales, by 1 on SUS items). On a choice, the number keys pick an option. A bad answer is
 shown in red and the question stays. Closing the window counts as Ctrl-C: the study stops and resumes later.
+The window closes while a session runs (the session has its own console) and reopens for the questions.
 """
 
 from __future__ import annotations
@@ -41,15 +42,23 @@ class PygameForm(Form):
             raise DisplayError("the pygame questionnaire needs a display; use --form terminal")
         import pygame
 
-        pygame.display.init()
-        pygame.font.init()
         self.pg = pygame
-        self.screen = pygame.display.set_mode(SIZE)
-        pygame.display.set_caption("hmm teleop: study questionnaire")
-        self.font = pygame.font.Font(None, 26)
+        self.screen = None
         self.title = ""
+        self._open()
+
+    def _open(self) -> None:
+        """Open the window (again, after :meth:`close` hid it while a session ran)."""
+        pg = self.pg
+        pg.display.init()
+        pg.font.init()
+        self.screen = pg.display.set_mode(SIZE)
+        pg.display.set_caption("hmm teleop: study questionnaire")
+        self.font = pg.font.Font(None, 26)
 
     def _draw(self, lines: list[tuple[str, tuple[int, int, int]]], bar: tuple[int, int, int] | None = None) -> None:
+        if self.screen is None:
+            self._open()
         self.screen.fill(BG)
         self.screen.blit(self.font.render(self.title, True, ACCENT), (20, 16))
         y = 56
@@ -112,6 +121,7 @@ class PygameForm(Form):
             pass
 
     def close(self) -> None:
-        if self.pg is not None:
+        """Close the window; the next question opens it again."""
+        if self.screen is not None:
             self.pg.display.quit()
-            self.pg = None
+            self.screen = None

@@ -58,6 +58,11 @@ class StudyPlan:
                 raise ConfigError(f"{kind} names must be unique; repeated: {', '.join(dup)}")
         if not self.interfaces or not self.tasks or not self.participants:
             raise ConfigError("a study plan needs at least one [[interfaces]], [[tasks]] and [[participants]] table")
+        for rnd in self.rounds:
+            titles = [self.interface(rnd, i.name).title for i in self.interfaces]
+            if len(set(titles)) < len(titles):
+                raise ConfigError(f"round {rnd.name}: interface labels must differ (participants choose by label); "
+                                  f"got {', '.join(titles)}")
         if self.order not in ORDERS:
             raise ConfigError(f"study.order {self.order!r}: choose one of: {', '.join(ORDERS)}")
         if not (self.duration_s > 0 and self.repetitions >= 1 and self.practice >= 0):

@@ -83,6 +83,7 @@ def ensure_design(plan: StudyPlan, out: Path) -> dict[str, Any]:
             for pid, entry in rnd["participants"].items():
                 if kept["participants"].setdefault(pid, entry) != entry:
                     raise ConfigError(f"{plan.path} gives {pid} another trial order in round {name} than {path}; {fix}")
+            kept["balanced"] = len(kept["participants"]) % kept["rows"] == 0
         new = old
     tmp = path.with_name("design.json.tmp")
     tmp.write_text(json.dumps(new, indent=2) + "\n")
@@ -146,6 +147,7 @@ def _session(argv: list[str], log: Path, echo: bool) -> int:
     """Run a session; its output goes to ``log`` (and the terminal). Ctrl-C stops it cleanly and re-raises."""
     with open(log, "x") as out:
         proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                env={**os.environ, "PYTHONUNBUFFERED": "1"},  # its output shows as it comes
                                 start_new_session=True)  # Ctrl-C reaches the runner only; it forwards one SIGINT
         try:
             for line in proc.stdout:
@@ -185,6 +187,8 @@ def run_trial(plan: StudyPlan, rnd: Round, pid: str, trial: Trial, folder: Path,
         started = time.time()
         code = _session(argv, files.log, launch.echo)
         metrics = files.finished_session()
+        if metrics is None and files.metrics.is_file():
+            raise KeyboardInterrupt("the session was stopped by a signal")  # paused; the rerun sets it aside
         if code != 0 or metrics is None:
             last = files.log.read_text().strip().splitlines()[-1:] or ["(no output)"]
             raise TrialFailed(f"trial {trial.stem} exited with code {code}: {last[0]} (log: {files.log}); fix that "
