@@ -44,6 +44,7 @@ SUBCOMMANDS.register("report", "app.tools.report:main")
 SUBCOMMANDS.register("repair", "app.recording.repair:main")
 SUBCOMMANDS.register("review", "app.operator.review:main")
 SUBCOMMANDS.register("sweep", "app.tools.sweep.main:main")
+SUBCOMMANDS.register("study", "app.tools.study.main:main")
 
 
 def has_display() -> bool:
