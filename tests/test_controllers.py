@@ -20,9 +20,9 @@ def sample(q: float, q_ref: float, qd: float = 0.0, qd_ref: float = 0.0, dt: flo
                         lambda v: GAIN * v, np.ones(1))
 
 
-def test_registry_has_the_five_controllers_and_names_them_on_error() -> None:
-    assert set(CONTROLLERS.names()) == {"rate", "pid", "state_feedback", "sliding_mode", "bang_bang"}
-    with pytest.raises(UnknownNameError, match="bang_bang, pid, rate, sliding_mode, state_feedback"):
+def test_registry_has_the_default_and_the_five_dissertation_controllers_and_names_them_on_error() -> None:
+    assert set(CONTROLLERS.names()) == {"damped", "rate", "pid", "state_feedback", "sliding_mode", "bang_bang"}
+    with pytest.raises(UnknownNameError, match="bang_bang, damped, pid, rate, sliding_mode, state_feedback"):
         make_controller("lqr", 1)
     with pytest.raises(ConfigError, match=r"unknown keys \['kp'\]; valid keys: deadband_rad, feedforward"):
         make_controller("pid", 1, {"kp": 3.0})
@@ -54,10 +54,13 @@ def test_pid_integral_does_not_wind_up_while_the_valve_is_saturated() -> None:
     assert 10.0 * small.integral[0] == pytest.approx(0.2)  # bounded by integral_limit_radps
 
 
-def test_deadband_closes_the_valve_near_a_resting_reference_only() -> None:
+def test_deadband_holds_near_a_resting_reference_only_with_hysteresis() -> None:
     ctrl = make_controller("sliding_mode", 1, {"deadband_rad": 0.01})
+    assert ctrl.update(sample(q=0.005, q_ref=0.0))[0] == 0.0  # held: the zero-speed spool
+    assert ctrl.update(sample(q=0.015, q_ref=0.0))[0] == 0.0  # a count of flicker does not release it ...
+    assert ctrl.update(sample(q=0.025, q_ref=0.0))[0] != 0.0  # ... twice the band does
+    assert ctrl.update(sample(q=0.015, q_ref=0.0))[0] != 0.0  # and it holds again only inside the band
     assert ctrl.update(sample(q=0.005, q_ref=0.0))[0] == 0.0
-    assert ctrl.update(sample(q=0.02, q_ref=0.0))[0] != 0.0
     assert ctrl.update(sample(q=0.005, q_ref=0.0, qd_ref=0.1))[0] != 0.0  # a moving reference is followed
 
 

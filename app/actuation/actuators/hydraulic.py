@@ -1,12 +1,20 @@
 """Hydraulic actuators (``--actuators hydraulic``): valves, oil and joint controllers between loop and PyBullet.
 
 Per physics step (``before_step``): a control sample when one is due (every ``1 / control_hz`` [s]):
-encoder readings -> angle and speed estimate -> RNEA load (pinocchio) -> controller -> valve signals
--> spools through the valve lag and amplifier ramp; then, every step, the hydraulic model at the PyBullet
-joint speeds and the actuator efforts applied as joint torques (``Sim.set_full_torques``; the default
-motors are off). The gripper's valve drives one cylinder on the mean finger travel whose force is shared
-by both fingers. Valve signals follow the seed (F.1.3): s in [0, 1], 0.5 closed, spool = 2 s - 1; order:
-the chain joints, then the gripper (eight on the hmm arm).
+encoder readings -> angle and speed estimate (and, for controllers with ``uses_observer``, the port pressure
+transducers -> the joint observer) -> RNEA load (pinocchio) -> controller -> the speed cap -> valve signals
+-> spools through the valve lag and amplifier ramp; then, every step, the shared pump's supply node, the
+hydraulic model at the PyBullet joint speeds and the actuator efforts applied as joint torques
+(``Sim.set_full_torques``; the default motors are off).
+
+Two rules hold for every controller (app/actuation/hydraulics/supply.py and controllers/base.py): the speed
+demands go through flow sharing, one factor for all joints when the valves would need more than the pump
+gives (a ``pump_saturated`` event); and no spool may ask for more than ``speed_limit_ratio`` of a joint's URDF
+speed limit at its present load. The deadband of every controller is at least ``hold_band_lsb`` encoder counts.
+
+The gripper's valve drives one cylinder on the mean finger travel whose force is shared by both fingers.
+Valve signals follow the seed (F.1.3): s in [0, 1], 0.5 closed, spool = 2 s - 1; order: the chain joints,
+then the gripper (eight on the hmm arm).
 """
 
 from __future__ import annotations
@@ -18,9 +26,12 @@ import pinocchio as pin
 import pybullet
 
 from app.actuation.actuators.base import Actuator, JointCommand
-from app.actuation.controllers import CONTROLLERS, ControlInput, make_controller
+from app.actuation.controllers import CONTROLLERS, ControlInput, PlantTerms, StateEstimate, make_controller
 from app.actuation.encoders import EncoderReader, Encoders
 from app.actuation.hydraulics import MODELS, Drives, arm_drives, load_config
+from app.actuation.hydraulics.observer import JointObserver
+from app.actuation.hydraulics.supply import SupplySpec, share
+from app.actuation.hydraulics.transducers import PressureTransducers, TransducerSpec
 from app.core.config import SessionConfig
 from app.core.errors import ConfigError
 from app.robot.physics import Sim
@@ -72,7 +83,8 @@ class HydraulicActuators(Actuator):
         if grip:
             info = sim.client.getJointInfo(sim.arm_id, sim.finger_ids[0])
             lower, upper = np.append(lower, info[8]), np.append(upper, info[9])
-        self.drives = Drives(arm_drives(cfg, robot, grip), self.model_name, lower, upper)
+        supply = SupplySpec.from_config(cfg)
+        self.drives = Drives(arm_drives(cfg, robot, grip), self.model_name, lower, upper, supply)
         self.names = self.drives.names
         self.lower, self.upper = robot.lower, robot.upper
         # actuator k <- full-model joints: the gripper actuator moves with the fingers' mean travel; forces
@@ -86,17 +98,30 @@ class HydraulicActuators(Actuator):
         self._chain = sim.chain_in_full
         self._finger_mean = self._to_k[n] if grip else np.zeros(len(sim.full_ids))  # (nq,) weights
         self._damping = self.drives.damping[:n]
-        self._inv_ratio_area = 1.0 / (self.drives.ratio * self.drives.arrays.area)  # used without linkages
-        self._spool_sign = np.sign(self.drives.ratio[:n])
         self.grip_speed = float(cfg["gripper"].get("speed_mps", 0.1)) if grip else 0.0
         enc = cfg["encoders"]
         self.encoders = Encoders(n, np.random.default_rng(self.seed), enc["bits"], enc["zero_tick"],
                                  enc["jitter_lsb_std"], np.asarray(enc.get("offset_ticks", np.zeros(n)), dtype=float))
         self.sample_dt = 1.0 / self.control_hz
         self.reader = EncoderReader(self.encoders, self.sample_dt, enc["velocity_window_s"])
-        self.controller = make_controller(self.controller_name, n, cfg["controllers"].get(self.controller_name, {}))
+        gains = dict(cfg["controllers"].get(self.controller_name, {}))
+        floor = float(cfg["reference"]["hold_band_lsb"]) * self.encoders.lsb_rad
+        gains["deadband_rad"] = max(float(gains.get("deadband_rad", 0.0)), floor)
+        self.controller = make_controller(self.controller_name, n, gains)
         self.max_lead = float(cfg["reference"]["max_lead_rad"])
-        self._inv_speed_cap = 1.0 / (float(cfg["reference"]["speed_limit_ratio"]) * robot.velocity_limit)
+        self.speed_cap = float(cfg["reference"]["speed_limit_ratio"]) * robot.velocity_limit  # [rad/s] (n,)
+        self._inv_speed_cap = 1.0 / self.speed_cap
+        self.share_flow = supply.share_margin * supply.pump_max_flow_m3ps  # [m^3/s] handed to the speed demands
+        self.observer = None
+        self.invert_at_estimate = bool(cfg["observer"].get("invert_at_estimate", True))
+        if self.controller.uses_observer:
+            pressure = TransducerSpec.from_table(cfg["pressure_transducers"])
+            self.transducers = PressureTransducers(pressure, np.random.default_rng([self.seed, 1]))
+            obs = cfg["observer"]
+            angle_var = self.encoders.lsb_rad**2 * (1.0 / 12.0 + self.encoders.jitter**2)
+            self.observer = JointObserver(self.drives.arrays, self.drives.damping, robot.model, self.sample_dt,
+                                          angle_var, pressure.load_pressure_variance, float(obs["torque_noise"]),
+                                          float(obs["flow_noise"]), int(obs["substeps"]))
         over = cfg["overload"]
         self._over_ratio, self._over_hold = float(over["pressure_ratio"]), float(over["hold_s"])
         self._pin_data = robot.model.createData()
@@ -110,6 +135,11 @@ class HydraulicActuators(Actuator):
         self.drives.reset(q, np.append(gravity, np.zeros(k - n)))
         self.reader.reset(self.encoders.read(q[:n]))
         self.q_meas, self.qd_meas = self.reader.angle.copy(), np.zeros(n)
+        if self.observer is not None:
+            self.observer.reset(self.q_meas, self.drives.model.pressure[:n])
+        self.pressure_meas = self.drives.model.pressure.copy()  # the transducers' last P_L (k,) [Pa]
+        self.share_scale = 1.0  # flow-sharing factor of the last sample [-]
+        self._saturated = False
         self.q_ref = self.q_meas.copy()
         self.load = gravity
         self.command_spool = np.zeros(k)
@@ -146,44 +176,58 @@ class HydraulicActuators(Actuator):
             sim.set_full_torques(self._from_k @ out)
 
     def _sample(self, q_full: np.ndarray, time_s: float) -> None:
-        """One control sample from the true joint angles (full-model order), which only the encoders see."""
+        """One control sample from the true joint angles (full-model order), which only the sensors see."""
         n, dt, cmd, drives = self.n, self.sample_dt, self._cmd, self.drives
         q, qd = self.reader.update(self.encoders.read(q_full[self._chain]))
         self.q_meas, self.qd_meas = q, qd
-        self.load = pin.rnea(self._robot.model, self._pin_data, q, qd, self._zeros)
+        q_k = self._q_k
+        q_k[:n] = q
+        if self.k > n:
+            q_k[n] = self._finger_mean @ q_full
+        ratio = drives.transmission.ratios(q_k) if drives.transmission.linked.size else drives.ratio
+        estimate = self._observe(ratio) if self.observer is not None else None
+        q_load, qd_load = (q, qd) if estimate is None else (estimate.q, estimate.qd)
+        self.load = pin.rnea(self._robot.model, self._pin_data, q_load, qd_load, self._zeros)
         if cmd.q_target is not None and self.controller.position_reference:
             q_ref, qd_ref = np.minimum(np.maximum(cmd.q_target, self.lower), self.upper), self._zeros
         else:
-            qd_ref = cmd.qd if cmd.qd.shape == (n,) else self._zeros
+            qd_ref = cmd.qd if cmd.qd.shape == (n,) and np.all(np.isfinite(cmd.qd)) else self._zeros
             over = (np.abs(qd_ref) * self._inv_speed_cap).max()
             if over > 1.0:  # keep the direction, stay inside the derated speed limits
                 qd_ref = qd_ref / over
+            grip_flow = abs(cmd.gripper * self.grip_speed * drives.arrays.area[n]) if self.k > n else 0.0
+            scale = share(np.append(ratio[:n] * drives.arrays.area[:n] * qd_ref, grip_flow), self.share_flow)
+            if scale < 1.0:  # flow sharing: every joint slows by the same factor, the tool keeps its direction
+                qd_ref = qd_ref * scale
             q_ref = self.q_ref
             if self.controller.uses_reference:  # integrate the speed command, near the measured joint
-                q_ref = np.minimum(np.maximum(q_ref + qd_ref * dt, q - self.max_lead), q + self.max_lead)
+                q_now = q_load
+                q_ref = np.minimum(np.maximum(q_ref + qd_ref * dt, q_now - self.max_lead), q_now + self.max_lead)
                 q_ref = np.minimum(np.maximum(q_ref, self.lower), self.upper)
         self.q_ref = q_ref
         self._load_k[:n] = self.load + self._damping * qd_ref  # the drive's own friction is load, too
-        if drives.transmission.linked.size:
-            q_k = self._q_k
-            q_k[:n] = q
-            if self.k > n:
-                q_k[n] = self._finger_mean @ q_full
-            ratio = drives.transmission.ratios(q_k)
-            load_pressure, sign = self._load_k / (ratio * drives.arrays.area), np.sign(ratio[:n])
-        else:
-            ratio, sign = drives.ratio, self._spool_sign
-            load_pressure = self._load_k * self._inv_ratio_area
+        model_pressure = self._load_k / (ratio * drives.arrays.area)
+        load_pressure = model_pressure
+        if estimate is not None and self.invert_at_estimate:  # the valve's flow at the pressure it really sees
+            load_pressure = model_pressure.copy()
+            load_pressure[:n] = estimate.pressure_pa
+        sign = np.sign(ratio[:n])
         if self.k > n:
             self._speed_k[n] = cmd.gripper * self.grip_speed
         spools: list[np.ndarray] = []
+        shares: list[float] = []
+        pump_flow = drives.supply.spec.pump_max_flow_m3ps
 
         def to_spool(speed: np.ndarray) -> np.ndarray:
             self._speed_k[:n] = speed
-            spools.append(drives.model.spool_for(ratio * self._speed_k, load_pressure))
+            flows = ratio * drives.arrays.area * self._speed_k + drives.arrays.leakage * np.abs(load_pressure)
+            shares.append(share(flows, pump_flow))
+            spools.append(drives.model.spool_for(ratio * self._speed_k * shares[-1], load_pressure))
             return spools[-1][:n]
 
-        spool = self.controller.update(ControlInput(q, qd, q_ref, qd_ref, dt, to_spool, sign))
+        plant = None if estimate is None else self._plant_terms(model_pressure[:n])
+        spool = self.controller.update(ControlInput(q, qd, q_ref, qd_ref, dt, to_spool, sign, estimate, plant))
+        spool = self._cap(spool, ratio, load_pressure)
         command = np.empty(self.k)  # a new array each sample: telemetry keeps the old one
         command[:n] = spool
         if self.k > n:
@@ -192,9 +236,48 @@ class HydraulicActuators(Actuator):
             command[n] = min(max(float(spools[-1][n]), -1.0), 1.0)
         self.command_spool = command
         drives.set_command(command, dt)
+        self._flow_sharing(min([scale if cmd.q_target is None else 1.0, *shares]), time_s)
         if time_s >= self._next_check - 1e-9:
             self._check_overload(OVERLOAD_CHECK_S)
             self._next_check += OVERLOAD_CHECK_S
+
+    def _observe(self, ratio: np.ndarray) -> StateEstimate:
+        """Read the pressure transducers and advance the observer; its estimate of the chain joints."""
+        n, drives, obs = self.n, self.drives, self.observer
+        supply = np.full(self.k, drives.supply.pressure)
+        if drives.kinematic:  # the simple model has no oil column to observe: the encoders' own estimate
+            return StateEstimate(self.q_meas, self.qd_meas, drives.model.pressure[:n].copy())
+        self.pressure_meas = self.transducers.read(drives.model.pressure, supply)
+        obs.update(self.q_meas, self.pressure_meas[:n], drives.spool[:n], ratio[:n], supply)
+        return StateEstimate(obs.q.copy(), obs.qd.copy(), obs.pressure)
+
+    def _plant_terms(self, model_pressure: np.ndarray) -> PlantTerms:
+        n, arrays, obs = self.n, self.drives.arrays, self.observer
+        inv_inertia = obs.inv_inertia
+        joint_area = np.abs(self.drives.ratio[:n]) * arrays.area[:n]
+        capacitance = 0.0 if self.drives.kinematic else 1.0 / arrays.stiffness[:n]
+        oil = np.sqrt(joint_area**2 * inv_inertia * arrays.stiffness[:n])
+        return PlantTerms(oil, self._damping * inv_inertia, np.zeros(n) + capacitance, arrays.flow_gain[:n],
+                          model_pressure, self.drives.spool_tau[:n])
+
+    def _cap(self, spool: np.ndarray, ratio: np.ndarray, load_pressure: np.ndarray) -> np.ndarray:
+        """Spools (n,) limited to those that give at most the derated URDF speed at the present load."""
+        n, model = self.n, self.drives.model
+        cap = np.zeros(self.k)
+        cap[:n] = self.speed_cap
+        high = model.spool_for(ratio * cap, load_pressure)[:n]
+        low = model.spool_for(-ratio * cap, load_pressure)[:n]
+        return np.minimum(np.maximum(spool, np.minimum(low, high)), np.maximum(low, high))
+
+    def _flow_sharing(self, scale: float, time_s: float) -> None:
+        """Record the flow-sharing factor; a ``pump_saturated`` event when sharing starts."""
+        self.share_scale = scale
+        if scale < 1.0 and not self._saturated:
+            pump = self.drives.supply.spec.pump_max_flow_m3ps
+            self._events.append(("pump_saturated", f"the valves ask for more than the pump's {pump * 6e4:.0f} L/min: "
+                                 f"every joint slowed to {scale:.0%} so the tool keeps its direction (command "
+                                 "slower, or raise [supply] pump_max_flow_m3ps)"))
+        self._saturated = scale < 1.0
 
     def _check_overload(self, dt: float) -> None:
         """Raise an "overload" event per actuator whose |P_L| stayed above the threshold for ``hold_s``."""
@@ -218,19 +301,29 @@ class HydraulicActuators(Actuator):
         return 0.5 + 0.5 * self.command_spool
 
     def measured_q(self) -> np.ndarray:
-        """Chain joint angles [rad] (n,) as the encoders report them (what the resolver should see)."""
+        """Chain joint angles [rad] (n,) as the controller knows them (what the resolver should see): the
+        observer's estimate where the controller has one, else the encoder readings."""
+        if self.observer is not None and not self.drives.kinematic:
+            return self.observer.q.copy()
         return self.q_meas.copy()
 
     def telemetry(self) -> dict[str, np.ndarray]:
-        """valves (k,) [-]; hydraulics/pressure P_L (k,) [Pa]; hydraulics/flow Q_L (k,) [m^3/s]; joints/torque
-        (n,) [N m]; hydraulics/gripper_force (1,) [N] (with fingers); joints/load_rnea (n,) [N m]; encoders (n,)."""
-        model, n = self.drives.model, self.n
+        """valves (k,) [-]; hydraulics/pressure P_L (k,) [Pa]; hydraulics/flow Q_L (k,) [m^3/s]; hydraulics/supply
+        (4,): supply pressure [Pa], pump flow [m^3/s], valve demand [m^3/s], flow-sharing factor [-];
+        joints/torque (n,) [N m]; hydraulics/gripper_force (1,) [N] (with fingers); joints/load_rnea (n,) [N m];
+        encoders (n,) [ticks]; with the observer: joints/qd_estimate (n,) [rad/s] and
+        hydraulics/pressure_measured (k,) [Pa] (the transducers' P_L)."""
+        model, n, supply = self.drives.model, self.n, self.drives.supply
         out = {"valves": self.valves, "hydraulics/pressure": model.pressure.copy(),
+               "hydraulics/supply": np.array([supply.pressure, supply.pump_flow, supply.demand, self.share_scale]),
                "hydraulics/flow": model.flow.copy(), "joints/torque": self.torque[:n].copy(),
                "joints/load_rnea": np.asarray(self.load, dtype=float).copy(),
                "encoders": self.reader.ticks.astype(float)}
         if self.k > n:
             out["hydraulics/gripper_force"] = self.torque[n:].copy()
+        if self.observer is not None:
+            out["joints/qd_estimate"] = self.observer.qd.copy()
+            out["hydraulics/pressure_measured"] = self.pressure_meas.copy()
         return out
 
     def drain_events(self) -> list[tuple[str, str]]:

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from app.actuation.controllers.base import ControlInput, JointController, build_controller
+from app.actuation.controllers.base import ControlInput, JointController, PlantTerms, StateEstimate, build_controller
+from app.actuation.controllers.damped import DampedController
 from app.actuation.controllers.linear import PidController, RateController, StateFeedbackController
 from app.actuation.controllers.switching import BangBangController, SlidingModeController
 from app.core.registry import Registry
 
 CONTROLLERS: Registry[type[JointController]] = Registry("controller")
-for _cls in (RateController, PidController, StateFeedbackController, SlidingModeController, BangBangController):
+for _cls in (DampedController, RateController, PidController, StateFeedbackController, SlidingModeController,
+             BangBangController):
     CONTROLLERS.register(_cls.name, _cls)
 
 
@@ -19,4 +21,4 @@ def make_controller(name: str, n: int, gains: dict[str, Any] | None = None) -> J
     return build_controller(CONTROLLERS.get(name), n, gains or {})
 
 
-__all__ = ["CONTROLLERS", "ControlInput", "JointController", "make_controller"]
+__all__ = ["CONTROLLERS", "ControlInput", "JointController", "PlantTerms", "StateEstimate", "make_controller"]

@@ -62,6 +62,7 @@ class PidController(JointController):
         self.integral = np.zeros(n)  # int(e) dt [rad s]
 
     def reset(self) -> None:
+        super().reset()
         self.integral = np.zeros(self.n)
 
     def drive(self, inp: ControlInput) -> np.ndarray:

@@ -15,6 +15,7 @@ import numpy as np
 from app.actuation.hydraulics.couplings import Transmission
 from app.actuation.hydraulics.models import MODELS, ActuatorArrays, HydraulicModel
 from app.actuation.hydraulics.params import DriveSpec, auto_drive, drive_spec
+from app.actuation.hydraulics.supply import Supply, SupplySpec
 from app.core.errors import ConfigError
 from app.robot.robot_model import RobotModel
 
@@ -43,9 +44,11 @@ class Drives:
         specs: one drive per joint, in joint order.
         model: hydraulic model name ("simple", "pressure", "full").
         lower, upper: joint ranges (k,) the couplings must cover.
+        supply: the shared pump (None: every valve sees a constant P_s, as on the Appendix B rigs).
     """
 
-    def __init__(self, specs: Sequence[DriveSpec], model: str, lower: np.ndarray, upper: np.ndarray) -> None:
+    def __init__(self, specs: Sequence[DriveSpec], model: str, lower: np.ndarray, upper: np.ndarray,
+                 supply: SupplySpec | None = None) -> None:
         self.specs = list(specs)
         self.names = [s.name for s in specs]
         self.arrays = ActuatorArrays.from_specs(specs)
@@ -61,6 +64,7 @@ class Drives:
         self.ratio = self.transmission.ratios(np.zeros(len(specs)))
         self._lag_dt = -1.0
         self._lag = np.ones(len(specs))
+        self.supply = None if supply is None else Supply(supply, self.arrays.flow_gain)
 
     def hold_pressure(self, q: np.ndarray, torque: np.ndarray) -> np.ndarray:
         """Load pressures [Pa] (k,) that balance joint efforts ``torque`` (k,) at joint coordinates ``q``."""
@@ -71,6 +75,9 @@ class Drives:
         self.spool = np.zeros(len(self.specs))
         self.ratio = self.transmission.ratios(q)
         self.model.reset(self.hold_pressure(q, torque))
+        if self.supply is not None:
+            self.supply.reset()
+            self.model.set_supply(self.supply.pressure)
 
     def lag(self, dt_s: float) -> np.ndarray:
         """Spool filter factors (k,) of the first-order valve lag over ``dt_s`` [s]."""
@@ -97,6 +104,11 @@ class Drives:
         """
         if self.transmission.linked.size:
             self.ratio = self.transmission.ratios(q)
+        if self.supply is not None:
+            if self.model.supply_dependent:
+                self.model.set_supply(self.supply.step(self.model.spool, self.model.pressure, dt_s))
+            else:  # the model's flows do not depend on P_s: the pump only reports their demand
+                self.supply.demand = float(np.abs(self.model.flow).sum())
         if self.model.kinematic:
             return self.model.imposed_speed() / self.ratio
         effort = self.ratio * self.model.step(self.ratio * qd, dt_s)

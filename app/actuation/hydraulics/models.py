@@ -77,11 +77,18 @@ class HydraulicModel(ABC):
 
     name: str = ""
     kinematic: bool = False  # True: the model imposes the actuator speed (see imposed_speed)
+    supply_dependent: bool = False  # True: the valve flows follow the supply pressure (set_supply)
 
     def __init__(self, arrays: ActuatorArrays) -> None:
         self.c = arrays
         self.pressure = np.zeros(arrays.area.shape)
         self.spool = np.zeros(arrays.area.shape)
+        self.supply_frac = 1.0  # present supply pressure / the nominal P_s [-]
+        self._inv_nominal = float(np.mean(1.0 / arrays.supply)) if arrays.supply.size else 0.0
+
+    def set_supply(self, pressure_pa: float) -> None:
+        """The supply pressure [Pa] at the valves for the next steps (the nominal P_s until called)."""
+        self.supply_frac = pressure_pa * self._inv_nominal
 
     def reset(self, pressure_pa: np.ndarray) -> None:
         """Closed valves and load pressures ``pressure_pa`` [Pa] (k,), e.g. those holding the load at rest."""
@@ -161,6 +168,7 @@ class FullModel(HydraulicModel):
     """
 
     name = "full"
+    supply_dependent = True
 
     def __init__(self, arrays: ActuatorArrays) -> None:
         super().__init__(arrays)
@@ -189,7 +197,7 @@ class FullModel(HydraulicModel):
         if dt_s != self._dt_s:
             self._constants(dt_s)
         p = self.pressure
-        root, scale = smooth_sqrt(1.0 - self._side * p)
+        root, scale = smooth_sqrt(self.supply_frac - self._side * p)
         change = self._flow_dt * root - self._area_dt * speed - self._leak_p * p
         p = p + change / (self._slope_dt * scale + self._leak_dt)
         self.pressure = np.minimum(np.maximum(p, self._relief_low), self.c.relief)
@@ -203,7 +211,7 @@ class FullModel(HydraulicModel):
     def spool_for(self, speed: np.ndarray, load_pressure: np.ndarray) -> np.ndarray:
         c = self.c
         flow = c.area * speed + c.leakage * load_pressure
-        headroom = np.maximum(1.0 - np.sign(flow) * load_pressure * self._inv_supply, 1e-6)
+        headroom = np.maximum(self.supply_frac - np.sign(flow) * load_pressure * self._inv_supply, 1e-6)
         return flow / (c.flow_gain * np.sqrt(headroom))
 
 

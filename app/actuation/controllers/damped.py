@@ -1,0 +1,82 @@
+"""The default controller for task-space driving: feedforward, observer feedback, active pressure damping.
+
+Per joint, as a speed demand through the valve's flow inversion plus a pressure term on the spool:
+
+    spool = to_spool(qd_ref + k_p (q_ref - q_hat)) - K_ce / k_v * HP(P_hat - P_model)
+
+- ``qd_ref``, the resolver's joint speed, is the velocity feedforward; ``q_ref`` its integral.
+- ``q_hat`` and ``P_hat`` come from the observer (app/actuation/hydraulics/observer.py), never from raw counts.
+- The last term is active damping (dynamic pressure feedback, Mattila et al. 2017, section III): feeding the
+  load pressure back into the flow acts like a larger flow-pressure coefficient K_ce, which damps the joint's
+  oil-column mode; K_ce is scheduled per joint for a damping ratio ``damping_ratio`` from the present inertia:
+  K_ce = C_h (2 zeta omega_h - b / J). Only the high-passed residual against the model's expected load pressure
+  is fed back, so the term vanishes at steady state and does not make the joint soft against a steady load.
+  A valve cannot damp a mode far beyond its own bandwidth (there the feedback arrives phase-lagged and only
+  adds noise), so the gain fades out between omega_h tau_v = 1 and 2 (tau_v the valve lag): the light wrist
+  joints, whose oil columns ring at 26-38 Hz, rely on their friction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from app.actuation.controllers.base import ControlInput, JointController
+from app.actuation.controllers.linear import _gain
+from app.core.errors import ConfigError
+
+
+class DampedController(JointController):
+    """Velocity feedforward + position feedback on the observer's angle + active damping (module docstring).
+
+    Args:
+        kp_per_s: position gain k_p [1/s] on q_ref - q_hat.
+        damping_ratio: the oil-column damping ratio the pressure feedback aims for [-] (0: none).
+        highpass_hz: corner of the pressure residual's high-pass filter [Hz].
+        deadband_rad: hold band at rest (see JointController).
+    """
+
+    name = "damped"
+    uses_observer = True
+
+    def __init__(self, n: int, kp_per_s: float | np.ndarray = 0.5, damping_ratio: float | np.ndarray = 0.6,
+                 highpass_hz: float = 0.5, lead_s: float = 0.0, tolerance_rad: float = 0.0,
+                 deadband_rad: float = 0.0) -> None:
+        super().__init__(n, deadband_rad)
+        self.kp = _gain(self.name, "kp_per_s", kp_per_s)
+        self.zeta = _gain(self.name, "damping_ratio", damping_ratio)
+        if not (isinstance(highpass_hz, (int, float)) and 0 < highpass_hz < math.inf):
+            raise ConfigError(f"{self.name}: highpass_hz must be a finite number > 0 [Hz], got {highpass_hz!r}")
+        self.highpass_radps = 2.0 * math.pi * float(highpass_hz)
+        self.slow: np.ndarray | None = None  # low-passed pressure residual [Pa] (n,)
+        self.lead_s = float(lead_s)
+        self.tolerance = _gain(self.name, "tolerance_rad", tolerance_rad)
+        self.accel = np.zeros(n)  # filtered d(qd_ref)/dt [rad/s^2]
+        self.last_ref: np.ndarray | None = None
+
+    def reset(self) -> None:
+        super().reset()
+        self.slow = None
+        self.accel = np.zeros(self.n)
+        self.last_ref = None
+
+    def drive(self, inp: ControlInput) -> np.ndarray:
+        est, plant = inp.estimate, inp.plant
+        if est is None or plant is None:
+            raise ConfigError("the damped controller needs the hydraulic arm's observer and pressure transducers; "
+                              "use it with --actuators hydraulic, or pick another --controller")
+        residual = est.pressure_pa - plant.model_pressure_pa
+        if self.slow is None:
+            self.slow = residual.copy()
+        self.slow = self.slow + (1.0 - math.exp(-self.highpass_radps * inp.dt_s)) * (residual - self.slow)
+        reach = np.minimum(np.maximum(2.0 - plant.oil_radps * plant.valve_lag_s, 0.0), 1.0)
+        k_ce = reach * plant.capacitance * np.maximum(2.0 * self.zeta * plant.oil_radps - plant.friction_per_s, 0.0)
+        if self.last_ref is not None and self.lead_s > 0:
+            raw = (inp.qd_ref - self.last_ref) / inp.dt_s
+            self.accel = self.accel + (1.0 - math.exp(-inp.dt_s / self.lead_s)) * (raw - self.accel)
+        self.last_ref = inp.qd_ref.copy()
+        error = inp.q_ref - est.q
+        error = np.sign(error) * np.maximum(np.abs(error) - self.tolerance, 0.0)
+        feedback = inp.to_spool(inp.qd_ref + self.lead_s * self.accel + self.kp * error)
+        return feedback - k_ce * (residual - self.slow) / plant.flow_gain
