@@ -72,8 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resolver", default="seed", help=f"redundancy resolver ({', '.join(RESOLVERS.names())})")
     p.add_argument("--actuators", default="hydraulic",
                    help=f"actuator backend ({', '.join(ACTUATORS.names())}; default hydraulic)")
-    p.add_argument("--controller", default="rate",
-                   help=f"joint controller of the hydraulic backend ({', '.join(CONTROLLERS.names())})")
+    p.add_argument("--controller", default="damped",
+                   help=f"joint controller of the hydraulic backend ({', '.join(CONTROLLERS.names())}; default "
+                   "damped: velocity feedforward, observer feedback, active pressure damping)")
     p.add_argument("--control-hz", type=float, default=200.0,
                    help="joint controller sampling rate [Hz], independent of the physics rate (default 200)")
     p.add_argument("--hydraulics-config", type=Path, default=None, metavar="TOML",

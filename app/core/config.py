@@ -35,7 +35,7 @@ class SessionConfig:
     driver: str = "scripted"
     resolver: str = "seed"
     actuators: str = "ideal"
-    controller: str = "rate"
+    controller: str = "damped"
     control_hz: float = 200.0
     urdf: Path = DEFAULT_URDF
     tool_link: str = "tool"

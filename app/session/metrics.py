@@ -20,7 +20,7 @@ class SessionMetrics:
     def __init__(self, cfg: SessionConfig, velocity_limit: np.ndarray) -> None:
         self.cfg = cfg
         self.velocity_limit = velocity_limit
-        self.tracking = TwistTracking(cfg.max_linear_mps, cfg.max_angular_radps)
+        self.tracking = TwistTracking(cfg.max_linear_mps, cfg.max_angular_radps, cfg.loop_dt_s)
         self.max_speed_ratio = 0.0
         self.rejected_commands = 0
         self.missing_commands = 0

@@ -4,7 +4,8 @@ FILES are metrics JSON files (``--metrics-out``) and/or .rrd recordings; a recor
 count as one session when they share a stem (``X.rrd`` with ``X.json``, ``X_metrics.json`` or
 ``X.metrics.json``). Writes into DIR (default ``report/``):
 
-* ``report.md`` and ``report.html``: one row per session with the columns of :data:`COLUMNS`;
+* ``report.md`` and ``report.html``: one row per session with the columns of :data:`COLUMNS` (the settled
+  per-tick off-axis ratio and the speed ripple show when the arm, not the operator, limited the tracking);
 * ``completion_by_interface.png`` and ``tracking_by_interface.png``: per-driver comparison;
 * ``orientation_<session>.png`` for each recording: commanded against achieved angular velocity and the
   orientation they integrate to, per axis, over time (the seed's Illustrations 23 and 24).
@@ -31,7 +32,8 @@ COLUMNS: tuple[tuple[str, str], ...] = (  # (key, header)
     ("controller", "controller"), ("actuators", "actuators"), ("success", "success"),
     ("completion_time_s", "completion time [s]"), ("tool_path_m", "tool path [m]"), ("collisions", "collisions"),
     ("limiter_time_s", "limiter time [s]"), ("tracking_cosine", "twist tracking (mean cos)"),
-    ("off_axis_ratio", "off-axis ratio"), ("latency_ms", "input-to-valve latency [ms]"),
+    ("off_axis_ratio", "off-axis ratio"), ("settled_off_axis_ratio", "off-axis per tick, settled"),
+    ("speed_ripple", "speed ripple"), ("latency_ms", "input-to-valve latency [ms]"),
 )
 SERIES = ("/telemetry/command/twist", "/telemetry/tool/twist", "/telemetry/tool/pose",
           "/telemetry/resolver/limiter", "/telemetry/latency/input_to_valve_s", "/telemetry/command/enable")
@@ -87,6 +89,7 @@ def _row_from_metrics(m: dict[str, Any]) -> dict[str, Any]:
             "completion_time_s": m.get("completion_time_s"), "tool_path_m": m.get("tool_path_m"),
             "collisions": m.get("collisions"), "limiter_time_s": limiter, "tracking_cosine": track.get("mean_cosine"),
             "off_axis_ratio": track.get("off_axis_ratio"),
+            "settled_off_axis_ratio": track.get("settled_off_axis_ratio"), "speed_ripple": track.get("speed_ripple"),
             "latency_ms": 1e3 * latency["mean"] if latency.get("mean") is not None else None}
 
 

@@ -300,6 +300,11 @@ class HydraulicActuators(Actuator):
         """Valve signals (k,) in [0, 1], 0.5 closed (the seed's convention)."""
         return 0.5 + 0.5 * self.command_spool
 
+    @property
+    def command_qd(self) -> np.ndarray:
+        """The joint speeds [rad/s] (n,) of the last command (the resolver's, through the safety layer)."""
+        return self._cmd.qd
+
     def measured_q(self) -> np.ndarray:
         """Chain joint angles [rad] (n,) as the controller knows them (what the resolver should see): the
         observer's estimate where the controller has one, else the encoder readings."""

@@ -119,9 +119,13 @@ class JointController(ABC):
             band = np.where(self.held, RELEASE_FACTOR * self.deadband_rad, self.deadband_rad)
             self.held = (error < band) & (inp.qd_ref == 0.0)
             if self.held.any():
-                hold = np.minimum(np.maximum(inp.to_spool(np.zeros(self.n)), -1.0), 1.0)
+                hold = np.minimum(np.maximum(self.hold_spool(inp), -1.0), 1.0)
                 spool = np.where(self.held, hold, spool)
         return spool
+
+    def hold_spool(self, inp: ControlInput) -> np.ndarray:
+        """Unclipped spools (n,) of held joints: zero speed at the joint's load (after ``drive`` this sample)."""
+        return inp.to_spool(np.zeros(self.n))
 
     @abstractmethod
     def drive(self, inp: ControlInput) -> np.ndarray:

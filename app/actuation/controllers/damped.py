@@ -34,6 +34,9 @@ class DampedController(JointController):
         kp_per_s: position gain k_p [1/s] on q_ref - q_hat.
         damping_ratio: the oil-column damping ratio the pressure feedback aims for [-] (0: none).
         highpass_hz: corner of the pressure residual's high-pass filter [Hz].
+        lead_s: acceleration feedforward d(qd_ref)/dt times this [s] (0: none).
+        tolerance_rad: position errors under this are left to the feedforward [rad].
+        pressure_deadband_pa: high-passed residuals under this are the estimate's noise, not a ringing [Pa].
         deadband_rad: hold band at rest (see JointController).
     """
 
@@ -41,8 +44,8 @@ class DampedController(JointController):
     uses_observer = True
 
     def __init__(self, n: int, kp_per_s: float | np.ndarray = 0.5, damping_ratio: float | np.ndarray = 0.6,
-                 highpass_hz: float = 0.5, lead_s: float = 0.0, tolerance_rad: float = 0.0,
-                 deadband_rad: float = 0.0) -> None:
+                 highpass_hz: float = 2.0, lead_s: float = 0.0, tolerance_rad: float = 0.0,
+                 pressure_deadband_pa: float = 1.0e5, deadband_rad: float = 0.0) -> None:
         super().__init__(n, deadband_rad)
         self.kp = _gain(self.name, "kp_per_s", kp_per_s)
         self.zeta = _gain(self.name, "damping_ratio", damping_ratio)
@@ -52,8 +55,10 @@ class DampedController(JointController):
         self.slow: np.ndarray | None = None  # low-passed pressure residual [Pa] (n,)
         self.lead_s = float(lead_s)
         self.tolerance = _gain(self.name, "tolerance_rad", tolerance_rad)
+        self.pressure_band = _gain(self.name, "pressure_deadband_pa", pressure_deadband_pa)
         self.accel = np.zeros(n)  # filtered d(qd_ref)/dt [rad/s^2]
         self.last_ref: np.ndarray | None = None
+        self.damping_spool = np.zeros(n)  # this sample's active-damping term [-] (n,)
 
     def reset(self) -> None:
         super().reset()
@@ -79,4 +84,11 @@ class DampedController(JointController):
         error = inp.q_ref - est.q
         error = np.sign(error) * np.maximum(np.abs(error) - self.tolerance, 0.0)
         feedback = inp.to_spool(inp.qd_ref + self.lead_s * self.accel + self.kp * error)
-        return feedback - k_ce * (residual - self.slow) / plant.flow_gain
+        fast = residual - self.slow
+        fast = np.sign(fast) * np.maximum(np.abs(fast) - self.pressure_band, 0.0)  # the estimate's noise stays out
+        self.damping_spool = -k_ce * fast / plant.flow_gain
+        return feedback + self.damping_spool
+
+    def hold_spool(self, inp: ControlInput) -> np.ndarray:
+        """A held joint keeps its active damping: at rest is where an undamped oil column rings longest."""
+        return inp.to_spool(np.zeros(self.n)) + self.damping_spool

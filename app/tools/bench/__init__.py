@@ -12,6 +12,7 @@ BENCH_MODULES: dict[str, str] = {
     "hydraulics": "app.tools.bench.hydraulics",
     "worlds": "app.tools.bench.worlds",
     "feedback": "app.tools.bench.feedback",
+    "tracking": "app.tools.bench.hydraulic_goals",
 }
 
 

@@ -67,3 +67,55 @@ def write_plots(results: dict[str, Any], folder: Path) -> list[Path]:
            "B.4.5 bang-bang vs sampling rate", "time [s]", "angle [rad]")
     out.append(_save(fig, folder / "b4_bang_bang.png"))
     return out
+
+
+def write_tracking_plots(diagnosis: dict[str, dict[str, float]], traces: dict[str, list[Any]],
+                         out: Path) -> list[Path]:
+    """``bench tracking --diagnose``: the per-tick tool speed of rate against damped, its spectrum, and the
+    off-axis ratio with each suspect removed."""
+    import numpy as np
+
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(3, 1, figsize=(12, 9))
+    spectra = {}
+    for ax, name in zip(axes[:2], ("rate", "damped"), strict=True):
+        t0 = 0.0
+        for i, got in enumerate(traces[name][:12]):
+            axis, sign = i // 2, 1.0 if i % 2 == 0 else -1.0
+            u = np.zeros(6)
+            u[axis] = sign
+            along = got @ u
+            across = np.linalg.norm(got - along[:, None] * u, axis=1)
+            t = t0 + 0.01 * np.arange(len(got))
+            ax.plot(t, along, color="#1a73e8", lw=0.8, label="along the command" if i == 0 else None)
+            ax.plot(t, across, color="#d93025", lw=0.8, label="across (off-axis)" if i == 0 else None)
+            ax.text(t0 + 0.1, 0.66, "xyzXYZ"[axis] + ("+" if sign > 0 else "-"), fontsize=8)
+            t0 = t[-1] + 0.01
+            steady = along[50:] - along[50:].mean()
+            spectra.setdefault(name, []).append(np.abs(np.fft.rfft(steady * np.hanning(len(steady)))))
+        ax.set_ylim(-0.05, 0.75)
+        ax.set_ylabel("tool speed per tick / full scale")
+        ax.set_title(f"{name}: half-scale single-axis twists, 2 s each, one pose (commanded 0.5)")
+        ax.legend(fontsize=8, loc="upper right")
+    axes[1].set_xlabel("simulated time [s]")
+    n = len(traces["rate"][0]) - 50
+    freq = np.fft.rfftfreq(n, 0.01)
+    for name, color in (("rate", "#d93025"), ("damped", "#1a73e8")):
+        axes[2].semilogy(freq, np.mean(spectra[name], axis=0), color=color, label=name)
+    axes[2].set_xlabel("frequency [Hz]")
+    axes[2].set_ylabel("|FFT| of the along-axis speed, steady state")
+    axes[2].set_title("spectrum: the rate controller rings at the heavy joints' oil-column modes (4-9 Hz)")
+    axes[2].axvspan(4.0, 9.5, color="#fbbc04", alpha=0.2, label="oil-column modes of joints 1-4")
+    axes[2].legend(fontsize=8)
+    paths = [_save(fig, out / "tracking_ringing.png")]
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    names = list(diagnosis)
+    ax.barh(names, [100 * diagnosis[k]["off_axis"] for k in names], color="#8ab4f8", edgecolor="#1a73e8")
+    for i, k in enumerate(names):
+        ax.text(100 * diagnosis[k]["off_axis"], i, f" {diagnosis[k]['off_axis']:.1%} (ripple "
+                f"{diagnosis[k]['ripple']:.1%})", va="center", fontsize=8)
+    ax.set_xlabel("per-tick off-axis / on-axis motion, settled [%]")
+    ax.set_title("rate controller with one suspect removed")
+    ax.invert_yaxis()
+    paths.append(_save(fig, out / "tracking_cause.png"))
+    return paths
