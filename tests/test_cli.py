@@ -15,12 +15,11 @@ from pathlib import Path
 import pytest
 
 from app.actuation.actuators.config import HydraulicConfig
-from app.cli.flags import walk
 from app.cli.main import main
 from app.cli.parser import PLUGIN_FIELDS, parse_config
 from app.core.config import CameraConfig, InjectionConfig, SafetyConfig, SessionConfig
 from app.core.errors import ConfigError
-from app.core.settings import Flag, Settings, flag_of
+from app.core.settings import Flag, Settings, flag_of, walk
 from drivers.phone import PhoneConfig
 from drivers.scripted import ScriptedConfig
 from worlds.hoist_chain import ChainConfig

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from app.actuation.controllers.base import ControlInput, JointController, build_controller
+from app.actuation.controllers.base import ControlInput, JointController, PlantTerms, StateEstimate, build_controller
 from app.core.registry import Registry
 
 CONTROLLERS: Registry[type[JointController]] = Registry("controller", {
+    "damped": "app.actuation.controllers.damped:DampedController",
     "rate": "app.actuation.controllers.linear:RateController",
     "pid": "app.actuation.controllers.linear:PidController",
     "state_feedback": "app.actuation.controllers.linear:StateFeedbackController",
@@ -21,4 +22,4 @@ def make_controller(name: str, n: int, gains: dict[str, Any] | None = None) -> J
     return build_controller(CONTROLLERS.get(name), n, gains or {})
 
 
-__all__ = ["CONTROLLERS", "ControlInput", "JointController", "make_controller"]
+__all__ = ["CONTROLLERS", "ControlInput", "JointController", "PlantTerms", "StateEstimate", "make_controller"]
