@@ -5,6 +5,10 @@ keyboard) into a pseudo-terminal it opens (or a given serial port) and prints th
 ``--serial-port``. Fault SPEC is ``KIND[:ARG][@START[+DURATION]]`` (times [s] since start; default always):
 ``crc``, ``flip``, ``garbage``, ``drop`` (ARG: probability per frame, default 1), ``cof``, ``parity`` (ARG: the
 encoder index, required) and ``stall`` (send nothing). Example: ``--fault crc:0.1 --fault cof:3@2+1``.
+
+It also reads the host's downlink (:mod:`drivers.master_arm.downlink`) as the microcontroller would and prints
+what the device shows (LEDs, flags, force per channel) whenever it changes; ``--script keyboard`` feels the
+force commands as resistance (:class:`~drivers.master_arm.scripts.KeyboardArm`).
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import numpy as np
 
 from app.core.errors import ConfigError
 from drivers.master_arm.faults import FAULT_KINDS, FaultSpec, apply_faults, parse_fault
+from drivers.master_arm.monitor import DownlinkMonitor, describe
 from drivers.master_arm.protocol import COUNTS_PER_TURN, N_ENCODERS, Frame, make_word
 from drivers.master_arm.scripts import KEYS_HELP, SCRIPTS, KeyboardArm, Pose
 
@@ -87,6 +92,13 @@ class PtyPort:
             return False
         return True
 
+    def read(self) -> bytes:
+        """What the driver wrote to its end (the downlink) since the last read; b"" when nothing (never blocks)."""
+        try:
+            return os.read(self._master, 4096)
+        except OSError:  # BlockingIOError: nothing written; EIO: the driver's end is closed
+            return b""
+
     def wait_readable(self, timeout_s: float) -> bool:
         """Wait until written bytes can be read at the driver's end (at most ``timeout_s`` [s])."""
         return bool(select.select([self._slave], [], [], timeout_s)[0])
@@ -104,7 +116,8 @@ class SerialOut:
         import serial
 
         self._timeout = serial.SerialTimeoutException
-        self._link = serial.serial_for_url(port, baudrate=baud, write_timeout=0)
+        self._link = serial.serial_for_url(port, baudrate=baud, timeout=0, write_timeout=0)
+        self._errors = (serial.SerialException, OSError)
         self.name = port
 
     def write(self, data: bytes) -> bool:
@@ -115,6 +128,13 @@ class SerialOut:
             return False
         return True
 
+    def read(self) -> bytes:
+        """The downlink bytes received since the last read (never blocks)."""
+        try:
+            return bytes(self._link.read(4096))
+        except self._errors:
+            return b""
+
     def close(self) -> None:
         self._link.close()
 
@@ -123,10 +143,13 @@ MAX_RATE_HZ = 2000.0  # frames per second the emulator streams at most (the firm
 
 
 class Streamer:
-    """Streams ``emulator`` frames into ``out`` at ``rate_hz`` from a background thread (start/stop)."""
+    """Streams ``emulator`` frames into ``out`` at ``rate_hz`` from a background thread (start/stop), and feeds
+    the downlink it reads back into ``monitor``."""
 
-    def __init__(self, emulator: MasterArmEmulator, out: PtyPort | SerialOut, rate_hz: float = 200.0) -> None:
+    def __init__(self, emulator: MasterArmEmulator, out: PtyPort | SerialOut, rate_hz: float = 200.0,
+                 monitor: DownlinkMonitor | None = None) -> None:
         self.emulator, self.out, self.rate_hz = emulator, out, rate_hz
+        self.monitor = monitor
         self.frames = self.lost = 0  # frames: the schedule's position; sent: frames actually written
         self.sent = 0
         self._stop = threading.Event()
@@ -135,6 +158,8 @@ class Streamer:
 
     def _run(self) -> None:
         while not self._stop.is_set():
+            if self.monitor is not None:
+                self.monitor.feed(self.out.read())
             wait = self._start + self.frames / self.rate_hz - time.monotonic()
             if wait > 0:
                 self._stop.wait(wait)
@@ -200,7 +225,8 @@ def main(argv: list[str]) -> int:
     if any(problems):
         print(f"error: {next(p for p in problems if p)}", file=sys.stderr)
         return 2
-    keyboard = KeyboardArm() if args.script == "keyboard" else None
+    monitor = DownlinkMonitor()
+    keyboard = KeyboardArm(resistance=monitor.fractions) if args.script == "keyboard" else None
     emulator = MasterArmEmulator(keyboard or SCRIPTS[args.script], faults, noise_counts=args.noise,
                                  hold_s=args.hold, seed=args.seed)
     try:
@@ -211,7 +237,7 @@ def main(argv: list[str]) -> int:
         return 2
     print(f"master-arm emulator: {args.rate:g} Hz on {out.name}; connect with --driver master_arm "
           f"--serial-port {out.name}", flush=True)
-    streamer = Streamer(emulator, out, args.rate).start()
+    streamer = Streamer(emulator, out, args.rate, monitor).start()
     old_tty = None
     if keyboard is not None:
         print(KEYS_HELP, flush=True)
@@ -219,8 +245,15 @@ def main(argv: list[str]) -> int:
             old_tty = termios.tcgetattr(sys.stdin)
             tty.setcbreak(sys.stdin)
     start, reading = time.monotonic(), keyboard is not None
+    shown, shown_t, lights = "", -math.inf, None
     try:
         while args.duration is None or time.monotonic() - start < args.duration:
+            latest = monitor.latest  # lights or flags changing print at once, forces at most twice a second
+            now = time.monotonic()
+            if latest is not None and describe(latest) != shown and (
+                    (latest.interface, latest.manipulator, latest.flags) != lights or now - shown_t >= 0.5):
+                shown, shown_t, lights = describe(latest), now, (latest.interface, latest.manipulator, latest.flags)
+                print(f"downlink: {shown}", flush=True)
             left = 0.1 if args.duration is None else min(0.1, start + args.duration - time.monotonic())
             if reading and select.select([sys.stdin], [], [], max(left, 0.0))[0]:
                 char = sys.stdin.read(1)
@@ -237,8 +270,8 @@ def main(argv: list[str]) -> int:
         if old_tty is not None:
             termios.tcsetattr(sys.stdin, termios.TCSADRAIN, old_tty)
         out.close()
-    print(f"master-arm emulator: {streamer.sent} frames sent, {streamer.lost} lost in a full output buffer",
-          flush=True)
+    print(f"master-arm emulator: {streamer.sent} frames sent, {streamer.lost} lost in a full output buffer; "
+          f"downlink: {dict(monitor.counts) or 'nothing received'}", flush=True)
     return 0
 
 if __name__ == "__main__":

@@ -186,18 +186,23 @@ def decode_frame(block: bytes) -> Frame:
 
 
 class Deframer:
-    """Splits a byte stream on 0x00 into frames; bytes never followed by a delimiter are bounded and dropped."""
+    """Splits a byte stream on 0x00 into frames; bytes never followed by a delimiter are bounded and dropped.
 
-    def __init__(self) -> None:
+    Args:
+        max_encoded: the longest COBS block a frame can be (the uplink's by default).
+    """
+
+    def __init__(self, max_encoded: int = MAX_ENCODED_SIZE) -> None:
         self._pending = bytearray()
         self.overflow_bytes = 0
+        self.max_encoded = max_encoded
 
     def feed(self, data: bytes) -> list[bytes]:
         """Add received bytes; returns the complete non-empty COBS blocks in arrival order."""
         self._pending += data
         *blocks, rest = bytes(self._pending).split(b"\x00")
-        if len(rest) > MAX_ENCODED_SIZE:  # garbage without a delimiter: keep only what could start a frame
-            self.overflow_bytes += len(rest) - MAX_ENCODED_SIZE
-            rest = rest[-MAX_ENCODED_SIZE:]
+        if len(rest) > self.max_encoded:  # garbage without a delimiter: keep only what could start a frame
+            self.overflow_bytes += len(rest) - self.max_encoded
+            rest = rest[-self.max_encoded:]
         self._pending = bytearray(rest)
         return [b for b in blocks if b]

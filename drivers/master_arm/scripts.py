@@ -43,14 +43,27 @@ KEYS_HELP = "keys: 1-7 select a joint, + / - move it, 0 zero pose, space dead-ma
 
 
 class KeyboardArm:
-    """Keyboard-driven master arm (see :data:`KEYS_HELP`); each + / - moves the selected joint by ``step_rad``."""
+    """Keyboard-driven master arm (see :data:`KEYS_HELP`); each + / - moves the selected joint by ``step_rad``.
 
-    def __init__(self, step_rad: float = math.radians(2.0)) -> None:
+    ``resistance`` (optional) returns the downlink's force commands per channel as fractions in [-1, 1]
+    (:meth:`drivers.master_arm.monitor.DownlinkMonitor.fractions`): a key press against a force moves the joint
+    by ``step_rad * (1 - |force|)``, so a saturated wall stops the joint as a real motor would hold the hand.
+    """
+
+    def __init__(self, step_rad: float = math.radians(2.0),
+                 resistance: Callable[[], np.ndarray] | None = None) -> None:
         self.step_rad = step_rad
+        self.resistance = resistance
         self.angles = np.zeros(N_ENCODERS)  # (7,) [rad]
         self.joint = 0
         self.buttons = 0
         self.quit = False
+
+    def _step(self, direction: float) -> float:
+        """The joint's move [rad] for one key press in ``direction`` (+1 or -1), less what the force resists."""
+        force = 0.0 if self.resistance is None else float(self.resistance()[self.joint])
+        against = max(0.0, min(1.0, -direction * force)) if math.isfinite(force) else 0.0
+        return direction * self.step_rad * (1.0 - against)
 
     def key(self, char: str) -> None:
         """Apply one key press (anything but a single known character is ignored)."""
@@ -59,7 +72,7 @@ class KeyboardArm:
         if char in "1234567":
             self.joint = int(char) - 1
         elif char in "+=-_":
-            self.angles[self.joint] += self.step_rad if char in "+=" else -self.step_rad
+            self.angles[self.joint] += self._step(1.0 if char in "+=" else -1.0)
         elif char == "0":
             self.angles[:] = 0.0
         elif char == " ":
