@@ -24,6 +24,7 @@ AXES = (*STICKS, *TRIGGERS)  # SDL_GameControllerAxis order
 JOYSTICK_TYPE_GAMECONTROLLER = 1
 DESC_VERSION = 1
 RUMBLE_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_uint16, ctypes.c_uint16)
+LED_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_uint8, ctypes.c_uint8, ctypes.c_uint8)
 
 
 class _Desc(ctypes.Structure):
@@ -34,7 +35,7 @@ class _Desc(ctypes.Structure):
                 ("product_id", ctypes.c_uint16), ("padding", ctypes.c_uint16), ("button_mask", ctypes.c_uint32),
                 ("axis_mask", ctypes.c_uint32), ("name", ctypes.c_char_p), ("userdata", ctypes.c_void_p),
                 ("Update", ctypes.c_void_p), ("SetPlayerIndex", ctypes.c_void_p), ("Rumble", RUMBLE_FN),
-                ("RumbleTriggers", ctypes.c_void_p), ("SetLED", ctypes.c_void_p), ("SendEffect", ctypes.c_void_p)]
+                ("RumbleTriggers", ctypes.c_void_p), ("SetLED", LED_FN), ("SendEffect", ctypes.c_void_p)]
 
 
 def _find_pygame_sdl() -> str | None:
@@ -84,13 +85,17 @@ class VirtualPad:
 
     Stick values are in [-1, 1] (up and left negative, as SDL reports), triggers in [0, 1]. With
     ``rumble=True`` the pad records every rumble request SDL forwards to it in ``rumble_log`` as
-    (low, high) motor strengths in [0, 1]; with ``rumble=False`` it is a pad without motors.
+    (low, high) motor strengths in [0, 1]; with ``rumble=False`` it is a pad without motors. With ``led=True``
+    it has an LED (as a DualShock 4 or DualSense has; SDL then reports one) and records every colour SDL sets
+    in ``led_log`` as (r, g, b).
     """
 
-    def __init__(self, name: str = "hmm virtual pad", rumble: bool = True) -> None:
+    def __init__(self, name: str = "hmm virtual pad", rumble: bool = True, led: bool = False) -> None:
         self.sdl = require_sdl()
         self.rumble_log: list[tuple[float, float]] = []
+        self.led_log: list[tuple[int, int, int]] = []
         self._rumble_cb = RUMBLE_FN(self._on_rumble) if rumble else RUMBLE_FN()
+        self._led_cb = LED_FN(self._on_led) if led else LED_FN()
         self._name = name.encode()
         self._js: int | None = None
 
@@ -98,10 +103,15 @@ class VirtualPad:
         self.rumble_log.append((low / 0xFFFF, high / 0xFFFF))
         return 0
 
+    def _on_led(self, userdata: int, red: int, green: int, blue: int) -> int:
+        self.led_log.append((red, green, blue))
+        return 0
+
     def attach(self) -> VirtualPad:
         """Plug the pad in (all inputs at rest)."""
         desc = _Desc(version=DESC_VERSION, type=JOYSTICK_TYPE_GAMECONTROLLER, naxes=len(AXES),
-                     nbuttons=len(BUTTONS), name=self._name, Rumble=self._rumble_cb)
+                     nbuttons=len(BUTTONS), name=self._name, Rumble=self._rumble_cb,
+                     SetLED=self._led_cb)
         self._desc = desc  # SDL keeps pointers into it
         index = self.sdl.SDL_JoystickAttachVirtualEx(ctypes.byref(desc))
         if index < 0:

@@ -1,8 +1,9 @@
-"""SDL game-controller access through pygame: hot-plug, state reads and rumble, without an event queue.
+"""SDL game-controller access through pygame: hot-plug, state reads, rumble and the LED, without an event queue.
 
 The pad's state is polled (``SDL_GameControllerUpdate``), not taken from pygame's event queue: the queue
 needs a video subsystem, and the gamepad must work in headless sessions and beside a PyBullet window.
 pygame is imported in :meth:`PadDevice.open`, never at module import (the CLI imports every driver).
+The pad's LED goes through :class:`drivers.gamepad.led.SdlLed` (pygame has no binding for it).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from enum import StrEnum
 from typing import Any
 
 from app.core.errors import DriverError
+from drivers.gamepad.led import SdlLed
 from drivers.gamepad.mapping import BUTTONS, STICKS, TRIGGERS
 
 _AXIS_CONSTANTS = {"leftx": "LEFTX", "lefty": "LEFTY", "rightx": "RIGHTX", "righty": "RIGHTY",
@@ -38,6 +40,8 @@ class PadDevice:
         self.name = ""
         self.ignored: list[str] = []  # joysticks SDL has no game-controller mapping for
         self.rumble_supported = False
+        self.led_supported = False
+        self._led: SdlLed | None = None
         self._seen_count = -1  # joysticks present at the last scan (-1: scan on the next update)
 
     @property
@@ -61,6 +65,7 @@ class PadDevice:
         except pygame.error as exc:
             raise DriverError(f"SDL could not start its game-controller subsystem: {exc}") from exc
         self._pg, self._sdl, self._seen_count = pygame, controller, -1
+        self._led = SdlLed()
         self._axes = {n: getattr(pygame, f"CONTROLLER_AXIS_{c}") for n, c in _AXIS_CONSTANTS.items()}
         self._buttons = {n: getattr(pygame, f"CONTROLLER_BUTTON_{_BUTTON_CONSTANTS.get(n, n.upper())}")
                          for n in BUTTONS}
@@ -73,7 +78,9 @@ class PadDevice:
     def _release(self) -> None:
         if self._pad is not None:
             self._pad.quit()
-        self._pad, self.name, self.rumble_supported = None, "", False
+        if self._led is not None:
+            self._led.detach()
+        self._pad, self.name, self.rumble_supported, self.led_supported = None, "", False, False
 
     def update(self) -> PadEvent:
         """Refresh SDL's state; open a newly present pad or drop an unplugged one."""
@@ -99,6 +106,8 @@ class PadDevice:
             self._pad = sdl.Controller(index)
             self.name = str(self._pad.name)
             self.rumble_supported = True  # until a rumble request says otherwise
+            instance = self._pg.joystick.Joystick(index).get_instance_id()
+            self.led_supported = self._led is not None and self._led.attach(instance)
             return PadEvent.ATTACHED
         return PadEvent.NONE
 
@@ -121,3 +130,9 @@ class PadDevice:
             return True
         self.rumble_supported = bool(self._pad.rumble(low, high, duration_ms))
         return self.rumble_supported
+
+    def set_led(self, rgb: tuple[int, int, int]) -> bool:
+        """Light the pad's LED in ``rgb`` (0..255 each); False if the pad has none (most pads) or SDL refused."""
+        if self._pad is None or not self.led_supported or self._led is None:
+            return False
+        return self._led.set(rgb)
