@@ -2,7 +2,9 @@
 
 Sends the readings of a scripted (or keyboard-driven) phone as the project's packets, or byte for byte as
 SensaGram or Sensorstream IMU+GPS (layout v1 or v2) would send them (:mod:`drivers.phone.app_streams`;
-these carry no buttons), over UDP to HOST:PORT.
+these carry no buttons), over UDP to HOST:PORT. It prints the status datagrams the driver sends back
+(:mod:`drivers.phone.downlink`; checked against ``--pair-key``) whenever what they show changes, and every
+vibrate request, as a phone app would show and buzz them.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from collections.abc import Callable
 
 from app.core.errors import ConfigError
 from drivers.phone.app_streams import DEFAULT_SENSORS, SENSORS, AppStream
+from drivers.phone.downlink import StatusListener, describe_status
 from drivers.phone.orientation import gravity_from_orientation, matrix_from_orientation, quaternion_from_matrix
 from drivers.phone.packets import encode_project
 from drivers.phone.scripts import KEYS_HELP, SCRIPTS, KeyboardPhone, PhonePose
@@ -135,8 +138,14 @@ def main(argv: list[str]) -> int:
         tty.setcbreak(sys.stdin)
     seq = int(time.time() * 1000)  # rises across restarts, so a paired driver keeps accepting
     start, tick, sent, reading = time.monotonic(), 0, 0, keyboard is not None
+    listener, shown = StatusListener(sock, key), ""
     try:
         while args.duration is None or time.monotonic() - start < args.duration:
+            for status in listener.drain():
+                line = describe_status(status)
+                if line != shown or status.vibrate_ms:
+                    print(f"status: {line}", flush=True)
+                    shown = line
             wait = start + tick / args.rate - time.monotonic()
             if wait <= 0:
                 t_s = time.monotonic() - start
@@ -163,7 +172,8 @@ def main(argv: list[str]) -> int:
         if old_tty is not None:
             termios.tcsetattr(sys.stdin, termios.TCSADRAIN, old_tty)
         sock.close()
-    print(f"phone emulator: sent {tick} samples ({sent} datagrams) in {time.monotonic() - start:.1f} s", flush=True)
+    print(f"phone emulator: sent {tick} samples ({sent} datagrams) in {time.monotonic() - start:.1f} s; received "
+          f"{listener.accepted} status datagrams ({listener.rejected} rejected)", flush=True)
     return 0
 
 
