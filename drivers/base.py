@@ -20,6 +20,8 @@ Contract, checked by :func:`drivers.conformance.check_driver` (run over every re
    - ``counters() -> dict[str, int]`` ({}): validation counters, merged into the metrics;
    - ``send_feedback(feedback)`` (nothing): the loop's :class:`~app.core.feedback.Feedback` after every tick
      (lights, limiter severity, contact, ...) for the device to show (rumble, LEDs); never blocks;
+   - ``feedback_state() -> dict[str, float]`` ({}): what the driver last sent down to the device (LED colour,
+     rumble, force commands), recorded under ``/feedback/<driver>/<name>`` so a reviewer sees what the operator felt;
    - ``console_keys`` (()) and ``on_console_keys(pressed)`` (nothing): pygame key names the driver wants from
      the operator console, and the callback the console calls every tick with the subset held now (for
      interfaces that send no buttons of their own);
@@ -124,6 +126,10 @@ class Driver(ABC):
 
     def send_feedback(self, feedback: Feedback) -> None:  # noqa: B027 - optional ability, nothing by default
         """Show the loop's per-tick feedback on the device (rumble, LEDs, force); must not block."""
+
+    def feedback_state(self) -> dict[str, float]:
+        """What the driver last sent down to its device (name -> value), recorded under ``/feedback/<driver>/``."""
+        return {}
 
     def on_console_keys(self, pressed: frozenset[str]) -> None:  # noqa: B027 - optional ability
         """The operator console's keys of ``console_keys`` held now (called every tick while a console runs)."""

@@ -18,8 +18,9 @@ as a failure) saying what broke; :func:`check_driver` runs them all and returns 
 - :func:`check_stale_input`: with motion asked for, the input goes silent, and ``stale_after_s`` later the command
   the loop would use (its staleness rule) moves nothing (needs a rig that can ask for motion and go silent);
 - :func:`check_abilities`: ``finished`` and ``estopped`` are bools, ``raw_state()`` maps names to numbers (NaN: not
-  read yet), ``counters()`` names to counts >= 0, ``send_feedback`` takes every kind of Feedback, ``console_keys``
-  are pygame key names and ``on_console_keys`` takes them, a ConsoleAttachable driver draws into a surface.
+  read yet), ``counters()`` names to counts >= 0, ``send_feedback`` takes every kind of Feedback without blocking
+  and ``feedback_state()`` then maps names to numbers, ``console_keys`` are pygame key names and
+  ``on_console_keys`` takes them, a ConsoleAttachable driver draws into a surface.
 """
 
 from __future__ import annotations
@@ -200,12 +201,16 @@ def check_stale_input(rig: DriverRig, obs: Observation) -> bool:
 
 def feedback_kinds(n: int) -> tuple[Feedback, ...]:
     """One Feedback of each kind a driver of an ``n``-joint arm may be sent: idle; a limiter acting while in
-    contact and holding; e-stop with both lights red and a non-finite joint state."""
+    contact (with its wrench and the tool Jacobian) and holding; e-stop with both lights red and a non-finite joint
+    state."""
     near = tuple(0.3 - 0.1 * i for i in range(n))  # [rad], the last ones past their limit
+    wrench = (0.0, 0.0, -150.0, 5.0, 0.0, 0.0)  # [N, N m]
+    jacobian = tuple(tuple(0.5 if (r + c) % 3 == 0 else 0.0 for c in range(n)) for r in range(6))
     return (
         Feedback(0.0, limit_distance_rad=(1.0,) * n),
         Feedback(0.01, LightState("actuated", "orange", (255, 140, 0)), LightState("active", "amber", (255, 191, 0)),
-                 "position", 0.4, near, True, Gripper.CLOSE, True),
+                 "position", 0.4, near, True, Gripper.CLOSE, True, contact_wrench_world=wrench,
+                 contact_wrench_tool=wrench, tool_jacobian=jacobian, gripper_force_n=80.0),
         Feedback(0.02, LightState("fault", "red", (230, 30, 30), "e-stop latched"),
                  LightState("error", "red", (230, 30, 30), "e-stop"), "singularity", 1.0, (float("nan"),) * n,
                  False, Gripper.OPEN, False, True, True),
@@ -250,6 +255,9 @@ def check_abilities(rig: DriverRig, obs: Observation) -> None:
         driver.send_feedback(feedback)
         if time.perf_counter() - t0 >= POLL_MAX_S:
             raise ConformanceError(f"{name}: send_feedback blocked; it runs inside the control tick")
+        sent = driver.feedback_state()
+        if not isinstance(sent, dict) or not all(isinstance(k, str) and _number(v) for k, v in sent.items()):
+            raise ConformanceError(f"{name}: feedback_state() must map names to numbers, got {sent!r}")
     _key_names(driver.console_keys, name)
     for pressed in (frozenset(driver.console_keys), frozenset()):
         driver.on_console_keys(pressed)

@@ -3,26 +3,34 @@ microcontroller's reading of it, and (over a real pty) the LED following the lig
 
 from __future__ import annotations
 
+import itertools
 import math
+import subprocess
+import sys
 import time
 
 import numpy as np
 import pytest
 
 from app.core.errors import ConfigError
+from app.core.feedback import Feedback, LightState
 from drivers.master_arm.downlink import (
     DOWNLINK_SIZE,
     FLAG_BITS,
+    FORCE_FULL_SCALE,
     DownlinkFrame,
     DownlinkWriter,
     decode_downlink,
     encode_downlink,
 )
+from drivers.master_arm.driver import MasterArmDriver
 from drivers.master_arm.emulator import PtyPort
 from drivers.master_arm.force_feedback import ForceFeedbackLaw
 from drivers.master_arm.monitor import DownlinkMonitor, describe
 from drivers.master_arm.protocol import FrameError, cobs_decode
 from drivers.master_arm.scripts import KeyboardArm
+from tests.conftest import ROOT
+from tests.device_rigs import MasterArmLink
 
 VECTOR = DownlinkFrame(seq=1, interface=2, rgb=(255, 140, 0), manipulator=2, forces=(0, 16384, -32767, 0, 0, 0, 0),
                        flags=FLAG_BITS["force_feedback"] | FLAG_BITS["limiter"], severity=128)
@@ -165,3 +173,112 @@ def test_the_keyboard_arm_feels_a_force_as_resistance() -> None:
     assert arm.angles[0] == pytest.approx(0.125)
     arm.key("-")
     assert arm.angles[0] == pytest.approx(0.025)
+
+
+# -- the driver over a real pty ---------------------------------------------------------------------------------
+LIGHTS = [("off", "dark", (60, 60, 60)), ("on", "green", (0, 200, 60)), ("actuated", "orange", (255, 140, 0)),
+          ("fault", "red", (230, 30, 30))]
+
+
+@pytest.fixture
+def armed_link():
+    """A driver on a pty, calibrated at zero, dead-man freshly pressed; 1 kHz downlink so no test waits a slot."""
+    link = MasterArmLink()
+    driver = link.driver(downlink_hz=1000.0, force_feedback=ForceFeedbackLaw(
+        wall_width_deg=10.0, wall_stiffness_nm_per_rad=2.0, wall_damping_nms_per_rad=0.0, max_torque_nm=0.5))
+    link.connect(driver)
+    link.arm(driver)
+    yield link, driver, DownlinkMonitor()
+    driver.disconnect()
+    link.close()
+
+
+def sent(link: MasterArmLink, driver: MasterArmDriver, monitor: DownlinkMonitor, feedback: Feedback) -> DownlinkFrame:
+    """Send ``feedback`` through the driver and return the frame the device end of the pty received."""
+    time.sleep(0.0015)  # the next 1 kHz slot
+    driver.send_feedback(feedback)
+    frames = receive(link.port, monitor, 1)
+    assert frames, "no downlink frame arrived"
+    return frames[-1]
+
+
+def test_the_led_follows_the_interface_light(armed_link) -> None:
+    link, driver, monitor = armed_link
+    seen = []
+    for t, (state, colour, rgb) in enumerate(LIGHTS * 2):
+        frame = sent(link, driver, monitor, Feedback(0.01 * t, LightState(state, colour, rgb),
+                                                     LightState("active", "amber", (255, 191, 0))))
+        seen.append((frame.interface_light, frame.rgb, frame.manipulator_light))
+    assert seen == [(state, rgb, "active") for state, _, rgb in LIGHTS * 2]
+    assert driver.feedback_state()["led_r"] == 230.0 and driver.counters()["downlink_frames"] == 8
+
+
+def test_the_wall_torque_rises_toward_a_limit_and_vanishes_with_the_dead_man(armed_link) -> None:
+    link, driver, monitor = armed_link
+    elbow = 3  # joint 3 on encoder 3; the slave's limits are +-2 rad
+    torques = []
+    for angle in (1.5, 1.7, 1.85, 1.9, 1.95, 2.0, 2.1):
+        pose = np.zeros(7)
+        pose[elbow] = angle
+        link.frame(driver, pose)
+        frame = sent(link, driver, monitor, Feedback(angle, limit_distance_rad=(1.0,) * 7))
+        assert frame.flag("force_feedback")
+        torques.append(frame.forces[elbow] / FORCE_FULL_SCALE)
+        assert [f for c, f in enumerate(frame.forces) if c != elbow] == [0] * 6
+    assert torques[:2] == [0.0, 0.0]  # outside the last 10 degrees (1.825 rad)
+    assert all(b < a for a, b in itertools.pairwise(torques[1:]))  # pushing back harder, nearer
+    assert torques[-1] == pytest.approx(-1.0)  # saturated at the maximum torque past the limit
+    assert driver.feedback_state()[f"torque_{elbow}_nm"] == pytest.approx(-0.5)
+    link.frame(driver, pose, buttons=0)  # dead-man released: no force at all
+    frame = sent(link, driver, monitor, Feedback(3.0))
+    assert not frame.flag("force_feedback") and frame.forces == (0,) * 7
+
+
+def test_an_estop_or_a_link_fault_sends_no_force(armed_link) -> None:
+    link, driver, monitor = armed_link
+    pose = np.zeros(7)
+    pose[0] = 1.98
+    link.frame(driver, pose)
+    frame = sent(link, driver, monitor, Feedback(0.0, estop=True, fault=True))
+    assert frame.flag("estop") and frame.flag("fault") and not frame.flag("force_feedback") and not any(frame.forces)
+    time.sleep(driver.stale_after_s * 1.5)  # silence: the watchdog trips
+    driver.poll(time.monotonic(), None)
+    frame = sent(link, driver, monitor, Feedback(1.0))
+    assert not frame.flag("force_feedback") and not any(frame.forces)
+
+
+def test_contact_is_felt_through_the_jacobian_transpose(armed_link) -> None:
+    link, driver, monitor = armed_link
+    link.frame(driver, np.zeros(7))
+    jac = np.zeros((6, 7))
+    jac[2, 1] = -1.0  # joint 1 lifts the tool (z); joint 1 is on encoder 1
+    wrench = (0.0, 0.0, 200.0, 0.0, 0.0, 0.0)  # the environment pushes the tool up [N]
+    feedback = Feedback(0.0, in_contact=True, contact_wrench_world=wrench, tool_jacobian=tuple(map(tuple, jac)))
+    frame = sent(link, driver, monitor, feedback)
+    expected = -200.0 * driver.force_feedback.contact_scale / driver.force_feedback.max_torque_nm
+    assert frame.flag("contact") and frame.forces[1] / FORCE_FULL_SCALE == pytest.approx(expected, abs=1e-4)
+
+
+def test_disconnect_sends_the_lights_dark_and_no_force(armed_link) -> None:
+    link, driver, monitor = armed_link
+    sent(link, driver, monitor, Feedback(0.0, LightState("actuated", "orange", (255, 140, 0))))
+    driver.disconnect()
+    frame = receive(link.port, monitor, 1)[-1]
+    assert frame.interface_light == "off" and frame.flags == 0 and not any(frame.forces)
+
+
+def test_the_emulator_prints_the_downlink_it_receives() -> None:
+    cmd = [sys.executable, "-m", "drivers.master_arm.emulator", "--duration", "1.5", "--hold", "5", "--noise", "0"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    try:
+        port = proc.stdout.readline().split("--serial-port ")[1].strip()
+        driver = MasterArmDriver(("a", "b"), -np.ones(2), np.ones(2), np.zeros(2), port=port)
+        driver.connect()
+        driver.send_feedback(Feedback(0.0, LightState("actuated", "orange", (255, 140, 0)), in_contact=True))
+        driver.disconnect()
+        out = proc.communicate(timeout=10)[0]
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+    assert "downlink: LED orange (actuated, #ff8c00)" in out and "flags contact" in out
+    assert "downlink: LED dark (off" in out  # the disconnect's frame

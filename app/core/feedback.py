@@ -2,8 +2,8 @@
 
 One frozen value per tick, built by the loop (app/session/loop.py) from the status lights, the safety layer,
 the joint state and the task: a driver turns it into whatever its device can show (a gamepad rumbles with the
-limiter's severity and on contact; a phone or a master arm could light LEDs or push back). It carries no
-simulator handles, only numbers an operator station could receive over a link.
+limiter's severity and on contact; a phone shows the lights and vibrates; a master arm lights its LED and pushes
+back). It carries no simulator handles, only numbers an operator station could receive over a link.
 """
 
 from __future__ import annotations
@@ -51,6 +51,13 @@ class Feedback:
         in_contact: the arm touches something other than the object it holds.
         gripper: the gripper request the loop acted on; holding: an object is grasped.
         estop: the driver reports a latched e-stop; fault: either light shows a fault or an error.
+        contact_wrench_world: what the environment exerts on the hand (the links after the last chain joint)
+            and on the object it holds, as force [N] (3) then moment [N m] (3) about the tool origin, in world
+            axes; () when not measured. contact_wrench_tool: the same in the tool frame's axes.
+        tool_jacobian: the arm's geometric Jacobian at the tool origin in world axes, shape (6, n) as six rows
+            (linear [m/s] then angular [rad/s] per joint speed), so ``J^T w`` maps the contact wrench to joint
+            torques [N m]; () when not given.
+        gripper_force_n: grip force [N]: per finger, the sum of its contact normal forces, averaged over fingers.
     """
 
     time_s: float
@@ -64,9 +71,20 @@ class Feedback:
     holding: bool = False
     estop: bool = False
     fault: bool = False
+    contact_wrench_world: tuple[float, ...] = ()
+    contact_wrench_tool: tuple[float, ...] = ()
+    tool_jacobian: tuple[tuple[float, ...], ...] = ()
+    gripper_force_n: float = 0.0
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.time_s):
             raise CommandError(f"feedback time_s must be a finite number of seconds, got {self.time_s!r}")
         if not 0.0 <= self.severity <= 1.0:  # False for NaN too
             raise CommandError(f"feedback severity must lie in [0, 1], got {self.severity!r}")
+        for name in ("contact_wrench_world", "contact_wrench_tool"):
+            if len(getattr(self, name)) not in (0, 6):
+                raise CommandError(f"feedback {name} must be () or 6 numbers (force [N], moment [N m])")
+        if self.tool_jacobian and (len(self.tool_jacobian) != 6 or len({len(r) for r in self.tool_jacobian}) != 1):
+            raise CommandError("feedback tool_jacobian must be () or 6 rows of one length n (linear, then angular)")
+        if not self.gripper_force_n >= 0.0:  # False for NaN too
+            raise CommandError(f"feedback gripper_force_n must be a force >= 0 [N], got {self.gripper_force_n!r}")

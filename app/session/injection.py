@@ -80,6 +80,9 @@ class InjectedDriver(Driver):
     def send_feedback(self, feedback: Feedback) -> None:
         self.inner.send_feedback(feedback)
 
+    def feedback_state(self) -> dict[str, float]:
+        return self.inner.feedback_state()
+
     def on_console_keys(self, pressed: frozenset[str]) -> None:
         self.inner.on_console_keys(pressed)
 

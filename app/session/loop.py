@@ -22,6 +22,7 @@ from app.core.errors import CommandError
 from app.core.feedback import Feedback
 from app.core.observation import Observation
 from app.recording.recorder import Recorder
+from app.robot.contact import ContactSensor
 from app.robot.physics import Sim
 from app.robot.robot_model import RobotModel
 from app.session.context import ConsoleAccess, Event, KinematicState, SessionInfo, TickContext
@@ -84,6 +85,7 @@ class Session:
         self.world.build(self.sim)
         self.world.reset(cfg.seed)
         self.sim.reset_arm(robot.home)
+        self.contacts = ContactSensor(self.sim)  # the hand's contact wrench and grip force, for force feedback
         self.home_pose = robot.fk(robot.home)
         self.plan = self.world.plan(self.home_pose)
         ctx = DriverContext(tuple(robot.joint_names), robot.lower, robot.upper, robot.home,
@@ -221,9 +223,14 @@ class Session:
         self.lights.update(self.time_s, health, inputs, self.sink)
         severity = result.severity if 0.0 <= result.severity <= 1.0 else 1.0
         distance = tuple(np.minimum(obs.q - robot.lower, robot.upper - obs.q).tolist())  # [rad] to the nearer limit
+        kin, held = self.kinematics, self.task_tick.held
+        touch = self.contacts.read(kin.pose.position, kin.pose.rotation,
+                                   None if held is None else (held.body_id, held.link_index))
         feedback = Feedback(self.time_s, self.lights.state("interface"), self.lights.state("manipulator"),
-                            result.limiter, severity, distance, obs.in_contact, cmd.gripper,
-                            self.task_tick.held is not None, estop, self.lights.fault)
+                            result.limiter, severity, distance, obs.in_contact, cmd.gripper, held is not None,
+                            estop, self.lights.fault, tuple(touch.wrench_world.tolist()),
+                            tuple(touch.wrench_tool.tolist()), tuple(map(tuple, kin.jacobian.tolist())),
+                            touch.grip_force_n)
         try:
             self.driver.send_feedback(feedback)
         except Exception as exc:  # a faulty driver never stops the loop
@@ -239,6 +246,7 @@ class Session:
         values.update(prefixed(f"/input/{name}", self.driver.raw_state()))
         values.update(latency_scalars(self.gate.input_latency_s, ctx.latency_s))
         values.update(prefixed(f"/telemetry/driver/{name}", self.driver.counters()))
+        values.update(prefixed(f"/feedback/{name}", self.driver.feedback_state()))  # what the operator's device got
         self.sink.scalars(values)
         self.sink.end_tick(self.time_s, ctx.kinematics.q_true, ctx.kinematics.finger_travel_m)
 

@@ -140,11 +140,11 @@ class DownlinkWriter:
         t_s = time.monotonic() if t_s is None else t_s
         return t_s - self._last_s >= self.period_s
 
-    def send(self, port: object, frame_bytes: bytes, t_s: float | None = None) -> bool:
-        """Write one encoded frame (built with sequence number :attr:`seq`) if it is due and the port has room;
-        True when the port took all of it. The sequence number advances with every attempt."""
+    def send(self, port: object, frame_bytes: bytes, t_s: float | None = None, force: bool = False) -> bool:
+        """Write one encoded frame (built with sequence number :attr:`seq`) if it is due (or ``force``) and the
+        port has room; True when the port took all of it. The sequence number advances with every attempt."""
         t_s = time.monotonic() if t_s is None else t_s
-        if not self.due(t_s):
+        if not (force or self.due(t_s)):
             return False
         self._last_s = t_s
         self.seq = (self.seq + 1) % 65536

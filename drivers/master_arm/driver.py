@@ -4,6 +4,11 @@ Every frame is checked (COBS, length, CRC, version, sequence, each AS5040 word) 
 and ignored: a joint whose word is invalid holds its last valid target. When frames stop, or any used encoder
 stays invalid, for longer than the watchdog [s] the driver reports FAULT and commands no motion; motion
 resumes only after the actuation button has been released and pressed again on a healthy link.
+
+Downlink (:mod:`drivers.master_arm.downlink`): after every tick the loop's Feedback becomes, at most
+``downlink_hz`` times a second, a frame with the interface LED, the manipulator light, flags and seven
+force-feedback commands (:mod:`drivers.master_arm.force_feedback`; none unless the dead-man is held on a trusted
+link); writing it never blocks the uplink.
 """
 
 from __future__ import annotations
@@ -17,11 +22,14 @@ import serial
 
 from app.core.command import Gripper, Mode, OperatorCommand, stop_command
 from app.core.errors import DriverError
+from app.core.feedback import Feedback
 from app.core.observation import Observation
 from drivers.base import Driver, Health, HealthState
 from drivers.master_arm.calibration import Calibration, capture
+from drivers.master_arm.force_feedback import ForceFeedbackLaw
 from drivers.master_arm.protocol import N_ENCODERS, Deframer, Frame, FrameError, decode_frame, word_angle_counts
 from drivers.master_arm.protocol import word_error as encoder_error
+from drivers.master_arm.sender import DownlinkSender
 
 READ_CHUNK_BYTES = 4096
 MAX_SEQ_GAP = 1000  # frames a sequence may skip (5 s at 200 Hz); a larger jump is a restart or a forged frame
@@ -40,6 +48,8 @@ class MasterArmDriver(Driver):
         watchdog_s: frame / encoder silence [s] after which the command is no motion.
         calibration_s: time [s] the arm is sampled for zeroing; max_spread_counts: allowed motion meanwhile.
         connect_timeout_s: time [s] ``connect`` waits for enough valid frames to calibrate.
+        force_feedback: the force-feedback law (None: :class:`ForceFeedbackLaw` defaults).
+        downlink_hz: downlink frames per second at most [Hz].
     """
 
     name = "master_arm"
@@ -47,7 +57,8 @@ class MasterArmDriver(Driver):
     def __init__(self, joint_names: tuple[str, ...], lower: np.ndarray, upper: np.ndarray, home: np.ndarray,
                  port: str, baud: int = 115200, calibration_path: Path | None = None, recalibrate: bool = False,
                  watchdog_s: float = 0.1, calibration_s: float = 0.3, max_spread_counts: float = 4.0,
-                 connect_timeout_s: float = 2.0) -> None:
+                 connect_timeout_s: float = 2.0, force_feedback: ForceFeedbackLaw | None = None,
+                 downlink_hz: float = 50.0) -> None:
         if not watchdog_s > 0 or not calibration_s > 0 or not connect_timeout_s > calibration_s:
             raise DriverError("master_arm: need watchdog_s > 0 and connect_timeout_s > calibration_s > 0 [s]")
         self.joint_names = tuple(joint_names)
@@ -57,6 +68,9 @@ class MasterArmDriver(Driver):
         self.stale_after_s = watchdog_s
         self.calibration_s, self.max_spread_counts = calibration_s, max_spread_counts
         self.connect_timeout_s = connect_timeout_s
+        self.force_feedback = force_feedback or ForceFeedbackLaw()
+        self.downlink_hz = downlink_hz
+        self.downlink = DownlinkSender(self.lower, self.upper, self.force_feedback, downlink_hz)
         self.calibration: Calibration | None = None
         self._serial: serial.SerialBase | None = None
         self._counts = Counter[str]()
@@ -92,6 +106,7 @@ class MasterArmDriver(Driver):
                               "name (ls /dev/ttyACM* /dev/ttyUSB*), that you are in the dialout group, or run "
                               "`python main.py emulate master-arm` and pass the port it prints") from exc
         self._reset_state()
+        self.downlink = DownlinkSender(self.lower, self.upper, self.force_feedback, self.downlink_hz)
         try:
             self.calibration = self._calibrate()
         except BaseException:
@@ -134,6 +149,8 @@ class MasterArmDriver(Driver):
 
     def disconnect(self) -> None:
         if self._serial is not None:
+            if self.calibration is not None:
+                self.downlink.off(self._serial, time.monotonic())
             self._serial.close()
             self._serial = None
         self._fault = "not connected"
@@ -255,6 +272,21 @@ class MasterArmDriver(Driver):
         return OperatorCommand(timestamp_s=stamp, enable=enable, mode=Mode.JOINT_POSITION,
                                joint_targets=tuple(targets), gripper=gripper, source=self.name)
 
+    # -- downlink -----------------------------------------------------------------------------------------
+    def send_feedback(self, feedback: Feedback) -> None:
+        """LEDs, flags and force feedback down the serial line, rate-limited (see the module docstring)."""
+        if self._serial is None or self.calibration is None:
+            return
+        t = time.monotonic()
+        enabled = (not self._fault and self._armed and self._buttons_valid and self._last is not None
+                   and self._last.actuate)
+        q_master = self.calibration.targets(self._angles)  # (n,) [rad], not clipped: the wall grows past the limit
+        self.downlink.send(self._serial, feedback, self.calibration, q_master, enabled, t)
+
+    def feedback_state(self) -> dict[str, float]:
+        """The last downlink frame: light codes, LED RGB, flags, force feedback on, torque [N m] per channel."""
+        return self.downlink.state()
+
     # -- status -------------------------------------------------------------------------------------------
     @property
     def health(self) -> Health:
@@ -267,8 +299,9 @@ class MasterArmDriver(Driver):
         return Health(HealthState.OK, f"master arm {rate:.0f} Hz, {state}")
 
     def counters(self) -> dict[str, int]:
-        """Validation counters since connect: frames_ok, bad_cobs/length/crc/version, seq_*, invalid_*, ..."""
-        return dict(self._counts)
+        """Validation counters since connect: frames_ok, bad_cobs/length/crc/version, seq_*, invalid_*, ...;
+        downlink_frames, downlink_dropped (the port had no room), downlink_error_*."""
+        return {**self._counts, **self.downlink.writer.counts}
 
     def raw_state(self) -> dict[str, float]:
         """Raw inputs for the recording: counts per encoder, frame period [s], sequence, buttons."""

@@ -248,12 +248,12 @@ def main(argv: list[str]) -> int:
     shown, shown_t, lights = "", -math.inf, None
     try:
         while args.duration is None or time.monotonic() - start < args.duration:
-            latest = monitor.latest  # lights or flags changing print at once, forces at most twice a second
-            now = time.monotonic()
-            if latest is not None and describe(latest) != shown and (
-                    (latest.interface, latest.manipulator, latest.flags) != lights or now - shown_t >= 0.5):
-                shown, shown_t, lights = describe(latest), now, (latest.interface, latest.manipulator, latest.flags)
-                print(f"downlink: {shown}", flush=True)
+            now = time.monotonic()  # a change of lights or flags prints at once, of forces at most twice a second
+            for frame in monitor.take():
+                text, key = describe(frame), (frame.interface, frame.manipulator, frame.flags)
+                if text != shown and (key != lights or now - shown_t >= 0.5):
+                    shown, shown_t, lights = text, now, key
+                    print(f"downlink: {text}", flush=True)
             left = 0.1 if args.duration is None else min(0.1, start + args.duration - time.monotonic())
             if reading and select.select([sys.stdin], [], [], max(left, 0.0))[0]:
                 char = sys.stdin.read(1)

@@ -36,7 +36,7 @@ class DownlinkMonitor:
     def __init__(self, timeout_s: float = 0.1) -> None:
         self.timeout_s = timeout_s
         self.counts = Counter[str]()
-        self.history: list[DownlinkFrame] = []  # every valid frame, oldest first (bounded)
+        self._unread: list[DownlinkFrame] = []  # valid frames not yet taken (the newest 1000)
         self._deframer = Deframer(DOWNLINK_MAX_ENCODED)
         self._latest: DownlinkFrame | None = None
         self._latest_t = -np.inf
@@ -55,7 +55,13 @@ class DownlinkMonitor:
             if frames:
                 self.counts["frames_ok"] += len(frames)
                 self._latest, self._latest_t = frames[-1], t_s
-                self.history = (self.history + frames)[-1000:]
+                self._unread = (self._unread + frames)[-1000:]
+        return frames
+
+    def take(self) -> list[DownlinkFrame]:
+        """The valid frames received since the last call, oldest first."""
+        with self._lock:
+            frames, self._unread = self._unread, []
         return frames
 
     @property
