@@ -7,7 +7,8 @@ oversized, not UTF-8, not signed with the pairing key, malformed, off-schema, no
 reading for ``watchdog_s`` the command is no motion. Nothing in a datagram can raise out of :meth:`poll`.
 Buttons come in the project's packets; for the apps that send none, from the console keys
 (:mod:`drivers.phone.console`). After a watchdog trip or a re-pair the dead-man must be released and
-pressed again.
+pressed again. Back to a paired sender of the project's packets goes a status datagram
+(:mod:`drivers.phone.downlink`: lights, limiter, contact, vibrate), signed like its packets.
 """
 
 from __future__ import annotations
@@ -20,10 +21,12 @@ from collections import Counter
 
 from app.core.command import Frame, Gripper, OperatorCommand, stop_command
 from app.core.errors import DriverError
+from app.core.feedback import Feedback
 from app.core.observation import Observation
 from drivers.base import Driver, Health, HealthState
 from drivers.phone.apps import APP_FORMATS, decode_datagram
 from drivers.phone.console import CONSOLE_KEYS, HELP, ConsoleKeys, ConsoleStrip, DeadMan, held_text
+from drivers.phone.downlink import StatusSchedule, StatusSender
 from drivers.phone.mapping import PhoneMapper
 from drivers.phone.packets import BUTTON_NAMES, PacketRejected, PhoneButtons, PhoneSample
 from drivers.phone.pairing import Pairing
@@ -45,6 +48,7 @@ class PhoneDriver(Driver):
         mapping: ``unit`` or ``seed`` (see :mod:`drivers.phone.mapping`); orientation_gain [1/rad].
         watchdog_s: silence [s] after which the command is no motion (and another sender may pair).
         max_packet_bytes: larger datagrams are dropped; max_datagrams_per_poll bounds one poll's work.
+        status: when status datagrams go back to the phone and how long it vibrates (None: the defaults).
     """
 
     name = "phone"
@@ -52,7 +56,8 @@ class PhoneDriver(Driver):
 
     def __init__(self, bind: str = "127.0.0.1", port: int = 5555, pair_key: bytes | None = None,
                  mapping: str = "unit", orientation_gain: float = 2.0, watchdog_s: float = 0.25,
-                 max_packet_bytes: int = 2048, max_datagrams_per_poll: int = 64) -> None:
+                 max_packet_bytes: int = 2048, max_datagrams_per_poll: int = 64,
+                 status: StatusSchedule | None = None) -> None:
         if not 0 <= port <= 65535:
             raise DriverError(f"phone: UDP port must be in 0..65535, got {port}")
         if not 0 < watchdog_s < math.inf or not max_packet_bytes > 0 or not max_datagrams_per_poll > 0:
@@ -75,6 +80,7 @@ class PhoneDriver(Driver):
         self.readings = Readings()
         self._fresh = False
         self._awaiting_release = False  # the dead-man is held but needs a fresh press
+        self.status = StatusSender(status or StatusSchedule(), pair_key)
 
     @property
     def peer(self) -> tuple | None:
@@ -256,8 +262,21 @@ class PhoneDriver(Driver):
 
     def counters(self) -> dict[str, int]:
         """Datagram counters: received, accepted, foreign_sender, oversize, not_utf8, bad_hmac, malformed,
-        schema, non_finite, out_of_range, ignored_sensor, replayed, watchdog_trips, re_paired, operator_unpair."""
-        return dict(self._counts)
+        schema, non_finite, out_of_range, ignored_sensor, replayed, watchdog_trips, re_paired, operator_unpair;
+        status datagrams back to the phone: status_sent, status_unsent."""
+        return {**self._counts, **self.status.counts}
+
+    def send_feedback(self, feedback: Feedback) -> None:
+        """A status datagram to the paired phone when due (project-format senders only; never blocks)."""
+        peer = self.pairing.peer
+        if self._sock is not None and peer is not None and self._source == "project":
+            self.status.send(self._sock, peer, feedback)
+        else:
+            self.status.this_tick = None
+
+    def feedback_state(self) -> dict[str, float]:
+        """The newest status sent to the phone (:meth:`drivers.phone.downlink.StatusSender.state`)."""
+        return self.status.state()
 
     def raw_state(self) -> dict[str, float]:
         """Latest readings: gravity [m/s^2], azimuth/pitch/roll [rad], phone time [s], packet buttons and

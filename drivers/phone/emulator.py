@@ -3,8 +3,8 @@
 Sends the readings of a scripted (or keyboard-driven) phone as the project's packets, or byte for byte as
 SensaGram or Sensorstream IMU+GPS (layout v1 or v2) would send them (:mod:`drivers.phone.app_streams`;
 these carry no buttons), over UDP to HOST:PORT. It prints the status datagrams the driver sends back
-(:mod:`drivers.phone.downlink`; checked against ``--pair-key``) whenever what they show changes, and every
-vibrate request, as a phone app would show and buzz them.
+(:mod:`drivers.phone.downlink`, read by :mod:`drivers.phone.status_listener`, checked against ``--pair-key``)
+whenever what they show changes, and every vibrate request, as a phone app would show and buzz them.
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ from collections.abc import Callable
 
 from app.core.errors import ConfigError
 from drivers.phone.app_streams import DEFAULT_SENSORS, SENSORS, AppStream
-from drivers.phone.downlink import StatusListener, describe_status
 from drivers.phone.orientation import gravity_from_orientation, matrix_from_orientation, quaternion_from_matrix
 from drivers.phone.packets import encode_project
 from drivers.phone.scripts import KEYS_HELP, SCRIPTS, KeyboardPhone, PhonePose
+from drivers.phone.status_listener import StatusListener, describe_status
 
 __all__ = ["FORMATS", "PhonePose", "build_parser", "datagrams", "main"]
 
