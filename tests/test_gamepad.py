@@ -10,7 +10,7 @@ import pytest
 
 from app.core.command import Frame, Gripper, Mode, OperatorCommand
 from app.core.errors import ConfigError, UnknownNameError
-from app.core.feedback import Feedback
+from app.core.feedback import Feedback, LightState
 from app.core.observation import Observation
 from drivers.base import DriverContext, HealthState
 from drivers.gamepad import PLUGIN, GamepadDriver, load_mapping
@@ -318,6 +318,37 @@ def test_rumble_follows_limiter_severity_and_contact(pad, make_rig) -> None:
     assert pad.rumble_log[-1] == pytest.approx((0.5, 1.0), abs=1e-3)
     rig.driver.send_feedback(Feedback(0.2))
     assert pad.rumble_log[-1] == (0.0, 0.0)
+
+
+ORANGE, RED = LightState("actuated", "orange", (255, 140, 0)), LightState("fault", "red", (230, 30, 30))
+
+
+def test_the_pad_led_shows_the_interface_light_and_is_set_again_after_a_replug(make_rig) -> None:
+    pad = VirtualPad(led=True).attach()
+    try:
+        rig = make_rig(pad)
+        assert rig.driver.device.led_supported
+        for t, light in enumerate((ORANGE, ORANGE, RED, ORANGE)):
+            rig.driver.send_feedback(Feedback(0.01 * t, light))
+        assert pad.led_log == [(255, 140, 0), (230, 30, 30), (255, 140, 0)]  # sent on change only
+        assert rig.driver.feedback_state()["led_r"] == 255.0
+        pad.detach()
+        rig.driver.poll(1.0, None)
+        pad.attach()
+        rig.poll()
+        rig.driver.send_feedback(Feedback(1.0, ORANGE))  # the same colour, but a new pad: it is set
+        assert pad.led_log[-1] == (255, 140, 0) and len(pad.led_log) == 4
+    finally:
+        pad.detach()
+
+
+def test_a_pad_without_an_led_keeps_rumbling(pad, make_rig) -> None:
+    rig = make_rig(pad)
+    rig.driver.send_feedback(Feedback(0.01, ORANGE, limiter="position", severity=0.5))
+    assert not rig.driver.device.led_supported and pad.led_log == []
+    assert pad.rumble_log[-1] == pytest.approx((0.0, 0.5), abs=1e-3)
+    assert rig.driver.feedback_state() == {"rumble_low": 0.0, "rumble_high": pytest.approx(0.5), "led_r": -1.0,
+                                           "led_g": -1.0, "led_b": -1.0}
 
 
 def test_a_pad_without_rumble_is_not_an_error(make_rig) -> None:

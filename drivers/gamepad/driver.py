@@ -1,6 +1,7 @@
 """The gamepad driver: a standard game controller as the seed's Joystick Interface, with what its operators
 asked for (section 4.7.3-4.7.4): live speed control, a toggle gripper, task-space <-> joint jog, feedback at
-the limits (rumble), plus a latched e-stop and hot-plug.
+the limits (rumble), plus a latched e-stop and hot-plug. Pads with an LED (DualShock 4, DualSense, ...) show
+the interface light's colour (Table 2: green on, orange actuated, red fault).
 
 Safety rules: nothing moves unless the dead-man is held **and** was pressed while this pad was connected,
 calibrated and not e-stopped; unplugging stops all motion at the next poll; the e-stop latches until reset,
@@ -54,6 +55,7 @@ class GamepadDriver(Driver):
         self._prev: dict[str, bool] = {}
         self._raw: dict[str, float] = {}
         self._rumble = (0.0, 0.0, -1.0)  # low, high, loop time [s] of the last request
+        self._led: tuple[int, int, int] | None = None  # the colour the pad's LED was last set to
 
     # -- Driver contract --------------------------------------------------------------------------------
     def connect(self) -> None:
@@ -176,7 +178,8 @@ class GamepadDriver(Driver):
 
     def send_feedback(self, feedback: Feedback) -> None:
         """Rumble: high-frequency motor with the safety limiter's severity, low-frequency on contact. A request
-        lasts ``RUMBLE_MS`` and is renewed every ``RUMBLE_RENEW_S`` of loop time while its cause lasts."""
+        lasts ``RUMBLE_MS`` and is renewed every ``RUMBLE_RENEW_S`` of loop time while its cause lasts. The LED
+        (where the pad has one) takes the interface light's colour."""
         if not self._connected:
             return
         high = self.mapping.limit_rumble_gain * feedback.severity if feedback.limiter else 0.0
@@ -187,3 +190,12 @@ class GamepadDriver(Driver):
         if changed or renew:
             self.device.rumble(low, high, RUMBLE_MS)
             self._rumble = (low, high, feedback.time_s)
+        rgb = feedback.interface.rgb
+        if rgb != self._led and self.device.set_led(rgb):  # set on change only; a plugged-in pad gets it anew
+            self._led = rgb
+
+    def feedback_state(self) -> dict[str, float]:
+        """What the pad was last told: rumble strengths in [0, 1] and the LED colour (0..255; -1 without an LED)."""
+        low, high, _ = self._rumble
+        r, g, b = self._led if self._led is not None else (-1, -1, -1)
+        return {"rumble_low": low, "rumble_high": high, "led_r": float(r), "led_g": float(g), "led_b": float(b)}
