@@ -94,7 +94,7 @@ def check_world(target: World | WorldPlugin | str, urdf: Path = DEFAULT_URDF, to
     """Run every check on ``target`` (module docstring) in a fresh physics client, closed afterwards."""
     if isinstance(target, str):
         target = get_world_plugin(target)
-    world = target.create(None) if isinstance(target, WorldPlugin) else target
+    world = target.make(None) if isinstance(target, WorldPlugin) else target
     if not isinstance(world, World):
         raise ConformanceError(f"check_world needs a World, a WorldPlugin or a registered name, got "
                                     f"{type(world).__name__}")

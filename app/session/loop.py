@@ -81,7 +81,7 @@ class Session:
         """Build the world, the driver (behind any injected link), resolver, safety, actuators, recording, the
         task stage and the lights; sense once; connect the driver; start the hooks in order."""
         cfg, robot = self.cfg, self.robot
-        self.world = world or get_world_plugin(cfg.world).create(cfg.extra)
+        self.world = world or get_world_plugin(cfg.world).make(cfg.world_config)
         self.world.build(self.sim)
         self.world.reset(cfg.seed)
         self.sim.reset_arm(robot.home)
@@ -89,15 +89,14 @@ class Session:
         self.home_pose = robot.fk(robot.home)
         self.plan = self.world.plan(self.home_pose)
         ctx = DriverContext(tuple(robot.joint_names), robot.lower, robot.upper, robot.home,
-                            tuple(self.plan), cfg.extra)
-        self.device = driver or get_driver_plugin(cfg.driver).create(ctx)  # the operator's own driver
+                            tuple(self.plan), cfg.driver_config)
+        self.device = driver or get_driver_plugin(cfg.driver).make(ctx)  # the operator's own driver
         self.link: InjectedDriver | None = inject(self.device, cfg)  # latency/loss injection, before connect
         self.driver: Driver = self.link or self.device  # what the loop polls
         self.resolver = make_resolver(cfg.resolver)
         self.safety = SafetyLayer(robot.lower, robot.upper, robot.velocity_limit,
-                                  margin_rad=getattr(cfg.extra, "limit_margin", 0.01),
-                                  sigma_slow=getattr(cfg.extra, "sigma_slow", 0.05),
-                                  sigma_stop=getattr(cfg.extra, "sigma_stop", 0.01))
+                                  margin_rad=cfg.safety.limit_margin_rad, sigma_slow=cfg.safety.sigma_slow,
+                                  sigma_stop=cfg.safety.sigma_stop)
         self.actuator: Actuator = ACTUATORS.get(cfg.actuators)(cfg)
         self.actuator.attach(self.sim)
         self._n_locked = max(1, robot.n - 6)  # redundant joints the seed resolver locks
@@ -106,7 +105,7 @@ class Session:
         self._recording = cfg.record_path is not None
         if self._recording:
             self.sink = RecordingSink(Recorder(cfg.record_path, robot.urdf_path, robot.joint_names,
-                                               [n for n in robot.off_chain_joints if n.endswith("finger_joint")]))
+                                               list(self.sim.finger_names)))
         self.time_s = 0.0
         self._tick = 0
         self._last_limiter = ""
@@ -114,7 +113,7 @@ class Session:
         self._stop_reason: str | None = None
         self._errors_seen = 0
         self.gate = CommandGate(self.driver, round(cfg.loop_hz / cfg.poll_hz), self.event)
-        self.task = TaskMonitor.from_args(self.world, cfg.extra)  # grasping, task status and metrics
+        self.task = TaskMonitor(self.world, cfg.grasp)  # grasping, task status and metrics
         self.task_tick: TaskTick = self.task.start(self.sim, self.sink, self.event)
         self.kinematics = self._kinematics()
         self.observation = self._observe(SafetyResult(np.zeros(robot.n)))

@@ -18,7 +18,6 @@ headless run itself once ``success`` turns True.
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -87,15 +86,13 @@ class TaskMonitor:
         self.success = False
         self.grasp: GraspManager | None = None
 
-    @classmethod
-    def from_args(cls, world: World, args: argparse.Namespace | None) -> TaskMonitor:
-        return cls(world, GraspConfig.from_args(args))
-
     def start(self, sim: Sim, sink: TelemetrySink, event: EventSink) -> TaskTick:
         """Bind to the built world (after ``reset``); returns the status before the first tick."""
         self.sim, self.sink, self.event = sim, sink, event
         self.bodies: list[WorldBody] = self.world.bodies()
         self.grasp = GraspManager(sim, self.bodies, self.grasp_config)
+        if not self.grasp.enabled and any(b.graspable for b in self.bodies):
+            event("grasp_off", self.grasp.reason, "warn")
         self.names = {(b.body_id, b.link_index): b for b in self.bodies}
         self.body_names = {b.body_id: b.name.split("/")[0] for b in self.bodies}  # fallback: the body's group
         self.link_names = {i: name for name, i in sim.link_index.items()}

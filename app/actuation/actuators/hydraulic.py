@@ -18,11 +18,13 @@ import pinocchio as pin
 import pybullet
 
 from app.actuation.actuators.base import Actuator, JointCommand
+from app.actuation.actuators.config import HydraulicConfig
 from app.actuation.controllers import CONTROLLERS, ControlInput, make_controller
 from app.actuation.encoders import EncoderReader, Encoders
 from app.actuation.hydraulics import MODELS, Drives, arm_drives, load_config
 from app.core.config import SessionConfig
 from app.core.errors import ConfigError
+from app.core.settings import resolve_config
 from app.robot.physics import Sim
 
 SPEED_MOTOR_EFFORT = 1e7  # [N m] effort bound of the velocity motors that impose the simple model's speeds
@@ -49,22 +51,23 @@ class HydraulicActuators(Actuator):
         MODELS.get(self.model_name)
         CONTROLLERS.get(controller)
         if not control_hz > 0:
-            raise ConfigError(f"control_hz must be > 0 [Hz], got {control_hz!r}")
+            raise ConfigError(f"--control-hz must be > 0 [Hz], got {control_hz!r}")
         self.controller_name, self.control_hz, self.seed = controller, float(control_hz), seed
         self._cmd = JointCommand(qd=np.zeros(0))
         self._events: list[tuple[str, str]] = []
 
     @classmethod
     def from_session(cls, cfg: SessionConfig) -> HydraulicActuators:
-        """Build from a SessionConfig (``extra`` may carry ``hydraulics_config`` and ``hydraulic_model``)."""
-        return cls(cfg.controller, cfg.control_hz, cfg.seed, getattr(cfg.extra, "hydraulics_config", None),
-                   getattr(cfg.extra, "hydraulic_model", None))
+        """Build from a SessionConfig: its controller, control rate, seed and ``actuator_config`` (a
+        HydraulicConfig; None: the defaults)."""
+        c: HydraulicConfig = resolve_config("actuator backend", cls.name, HydraulicConfig, cfg.actuator_config)
+        return cls(cfg.controller, cfg.control_hz, cfg.seed, c.config_path, c.model)
 
     # -- setup ----------------------------------------------------------------------------------------------
     def attach(self, sim: Sim) -> None:
         robot, cfg = sim.robot, self.config
         if self.control_hz > 1.0 / sim.dt_s + 1e-9:
-            raise ConfigError(f"control_hz {self.control_hz:g} exceeds the physics rate {1.0 / sim.dt_s:g} Hz; "
+            raise ConfigError(f"--control-hz {self.control_hz:g} exceeds the physics rate {1.0 / sim.dt_s:g} Hz; "
                               "lower --control-hz or raise --physics-hz")
         n, grip = robot.n, bool(sim.finger_ids)
         self.n, self.k = n, n + int(grip)
