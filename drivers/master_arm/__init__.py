@@ -14,13 +14,17 @@ __all__ = ["PLUGIN", "MasterArmConfig"]
 
 def _create(ctx: DriverContext) -> Driver:
     from drivers.master_arm.driver import MasterArmDriver
+    from drivers.master_arm.force_feedback import ForceFeedbackLaw
 
     cfg: MasterArmConfig = ctx.config
     if not cfg.port:
         raise ConfigError("--driver master_arm needs --master-port PORT (e.g. /dev/ttyACM0, or the port that "
                           "`python main.py emulate master-arm` prints)")
+    law = ForceFeedbackLaw(cfg.ff_wall_deg, cfg.ff_stiffness, cfg.ff_damping, cfg.ff_contact_scale, cfg.ff_max_torque,
+                           enabled=cfg.force_feedback)
     return MasterArmDriver(ctx.joint_names, ctx.lower, ctx.upper, ctx.home, port=cfg.port, baud=cfg.baud,
-                           calibration_path=cfg.calibration, recalibrate=cfg.recalibrate, watchdog_s=cfg.watchdog_s)
+                           calibration_path=cfg.calibration, recalibrate=cfg.recalibrate, watchdog_s=cfg.watchdog_s,
+                           force_feedback=law, downlink_hz=cfg.downlink_hz)
 
 
 PLUGIN = DriverPlugin(name="master_arm", summary="serial master arm (7 AS5040 encoders, COBS+CRC frames)",

@@ -37,6 +37,7 @@ class ForceFeedbackLaw:
         wall_damping_nms_per_rad: damping [N m s/rad] against motion into the wall (>= 0).
         contact_scale: master torque per slave joint torque from contact [N m/N m] (>= 0; 0: walls only).
         max_torque_nm: saturation [N m] per joint (> 0); the downlink sends torques as a fraction of it.
+        enabled: False: no force at all (the master arm's LEDs still work).
     """
 
     wall_width_deg: float = 10.0
@@ -44,6 +45,7 @@ class ForceFeedbackLaw:
     wall_damping_nms_per_rad: float = 0.05
     contact_scale: float = 0.001
     max_torque_nm: float = 0.5
+    enabled: bool = True
 
     def __post_init__(self) -> None:
         checks = {"wall_width_deg": self.wall_width_deg > 0, "max_torque_nm": self.max_torque_nm > 0,
@@ -81,7 +83,7 @@ class ForceFeedbackLaw:
                 wrench: np.ndarray | None = None) -> np.ndarray:
         """Saturated master torques [N m], shape (n,), in the slave's joint coordinates (zero when not enabled)."""
         n = len(lower)
-        if not enabled:
+        if not (enabled and self.enabled):
             return np.zeros(n)
         tau = self.wall(q_rad, qd_radps, lower, upper) + self.contact(jacobian, wrench, n)
         return np.clip(tau, -self.max_torque_nm, self.max_torque_nm)

@@ -13,12 +13,16 @@ __all__ = ["PLUGIN", "PhoneConfig"]
 
 
 def _create(ctx: DriverContext) -> Driver:
+    from drivers.phone.downlink import StatusSchedule
     from drivers.phone.driver import PhoneDriver
 
     cfg: PhoneConfig = ctx.config
+    status = StatusSchedule(rate_hz=cfg.status_hz, limit_vibrate_ms=cfg.vibrate_limit_ms,
+                            contact_vibrate_ms=cfg.vibrate_contact_ms)
     return PhoneDriver(bind=cfg.bind, port=cfg.port,
                        pair_key=None if cfg.pair_key is None else cfg.pair_key.encode("utf-8"),
-                       mapping=cfg.mapping, orientation_gain=cfg.orientation_gain, watchdog_s=cfg.watchdog_s)
+                       mapping=cfg.mapping, orientation_gain=cfg.orientation_gain, watchdog_s=cfg.watchdog_s,
+                       status=status)
 
 
 PLUGIN = DriverPlugin(name="phone", summary="Android phone over UDP (gravity + orientation + on-screen buttons)",

@@ -27,6 +27,12 @@ class PhoneConfig(Settings):
                                       "rotation with Orientation held", unit="1/rad", gt=0, le=100)
     watchdog_s: float = setting(0.25, "--phone-watchdog", "no motion after this long without a valid reading",
                                 unit="s", gt=0, le=2)
+    status_hz: float = setting(10.0, "--phone-status-hz", "status datagrams back to a paired phone (project "
+                               "packets) per second; a change goes at once", unit="Hz", gt=0, le=50)
+    vibrate_limit_ms: int = setting(200, "--phone-vibrate-limit", "the phone vibrates this long when a safety "
+                                    "limiter starts acting (0: never)", unit="ms", ge=0, le=5000)
+    vibrate_contact_ms: int = setting(120, "--phone-vibrate-contact", "the phone vibrates this long when the arm "
+                                      "starts touching something (0: never)", unit="ms", ge=0, le=5000)
 
     def __post_init__(self) -> None:
         super().__post_init__()
