@@ -11,6 +11,8 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from app.core.errors import ConfigError
 from app.core.feedback import Feedback, LightState
@@ -282,3 +284,14 @@ def test_the_emulator_prints_the_downlink_it_receives() -> None:
         proc.wait(timeout=10)
     assert "downlink: LED orange (actuated, #ff8c00)" in out and "flags contact" in out
     assert "downlink: LED dark (off" in out  # the disconnect's frame
+
+
+@settings(max_examples=300, deadline=None, derandomize=True, database=None)
+@given(st.binary(max_size=40), st.integers(0, 25), st.integers(0, 255))
+def test_the_device_side_survives_any_bytes(garbage: bytes, offset: int, value: int) -> None:
+    monitor = DownlinkMonitor()
+    wire = bytearray(encode_downlink(VECTOR))
+    changed = wire[1 + offset] != (value or 1)
+    wire[1 + offset] = value or 1  # one byte inside the COBS block, maybe changed (never to the delimiter)
+    frames = monitor.feed(garbage + bytes(wire) + garbage)  # only FrameError may be raised inside, and is counted
+    assert frames == ([] if changed else [VECTOR])  # a CRC-16 catches every single-byte error

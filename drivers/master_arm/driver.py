@@ -278,6 +278,8 @@ class MasterArmDriver(Driver):
         if self._serial is None or self.calibration is None:
             return
         t = time.monotonic()
+        if not self.downlink.writer.due(t):
+            return
         enabled = (not self._fault and self._armed and self._buttons_valid and self._last is not None
                    and self._last.actuate)
         q_master = self.calibration.targets(self._angles)  # (n,) [rad], not clipped: the wall grows past the limit

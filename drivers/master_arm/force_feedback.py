@@ -60,14 +60,20 @@ class ForceFeedbackLaw:
 
     def wall(self, q_rad: np.ndarray, qd_radps: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
         """Wall torques [N m], shape (n,), for master angles ``q_rad`` and speeds ``qd_radps`` mapped to the slave."""
-        q, qd = np.asarray(q_rad, dtype=float), np.asarray(qd_radps, dtype=float)
-        to_upper, to_lower = upper - q, q - lower
-        side = np.where(to_upper < to_lower, 1.0, -1.0)  # the nearer limit: +1 upper, -1 lower
-        depth = np.maximum(0.0, math.radians(self.wall_width_deg) - np.minimum(to_upper, to_lower))  # [rad]
-        into = np.where(np.isfinite(qd), np.maximum(0.0, side * qd), 0.0)  # speed into the wall [rad/s]
-        tau = -side * np.where(depth > 0, self.wall_stiffness_nm_per_rad * depth
-                               + self.wall_damping_nms_per_rad * into, 0.0)
-        return np.where(np.isfinite(tau), tau, 0.0)
+        width, k, c = math.radians(self.wall_width_deg), self.wall_stiffness_nm_per_rad, self.wall_damping_nms_per_rad
+        out = []
+        for q, qd, lo, hi in zip(np.asarray(q_rad, dtype=float).tolist(), np.asarray(qd_radps, dtype=float).tolist(),
+                                 np.asarray(lower, dtype=float).tolist(), np.asarray(upper, dtype=float).tolist(),
+                                 strict=True):  # n is 7: plain floats beat a dozen numpy calls
+            side = 1.0 if hi - q < q - lo else -1.0  # the nearer limit: +1 upper, -1 lower
+            depth = width - min(hi - q, q - lo)  # [rad] into the wall (NaN for a non-finite angle)
+            if not depth > 0:
+                out.append(0.0)
+                continue
+            into = max(0.0, side * qd) if math.isfinite(qd) else 0.0  # speed into the wall [rad/s]
+            tau = -side * (k * depth + c * into)
+            out.append(tau if math.isfinite(tau) else 0.0)
+        return np.array(out)
 
     def contact(self, jacobian: np.ndarray | None, wrench: np.ndarray | None, n: int) -> np.ndarray:
         """Contact torques [N m], shape (n,): ``contact_scale * J^T w`` (zeros without a finite J (6, n) and w (6,))."""
@@ -90,4 +96,6 @@ class ForceFeedbackLaw:
 
     def fractions(self, tau_nm: np.ndarray) -> np.ndarray:
         """``tau_nm`` as fractions of the maximum torque, in [-1, 1]."""
-        return np.clip(np.nan_to_num(np.asarray(tau_nm, dtype=float) / self.max_torque_nm), -1.0, 1.0)
+        top = self.max_torque_nm
+        return np.array([max(-1.0, min(1.0, t / top)) if math.isfinite(t) else 0.0
+                         for t in np.asarray(tau_nm, dtype=float).tolist()])
