@@ -12,6 +12,7 @@ BENCHMARKS: Registry[Callable[[list[str]], int]] = Registry("benchmark", {
     "hydraulics": "app.tools.bench.hydraulics:main",
     "worlds": "app.tools.bench.worlds:main",
     "feedback": "app.tools.bench.feedback:main",
+    "sweep": "app.tools.sweep.bench:main",
 })
 
 
