@@ -156,6 +156,12 @@ class LightsHook(SessionHook):
         self._last_fault_s = -np.inf
         self._fault_text = ""
         self._last_opening = session.observation.gripper_opening_m
+        if session.recorder is not None:  # the recorded indices, plotted as named states in their colours
+            for name, states, colours in (("interface", INTERFACE_STATES, COLOURS),
+                                          ("manipulator", MANIPULATOR_STATES, MANIPULATOR_COLOURS)):
+                session.recorder.state_series(f"/telemetry/lights/{name}",
+                                              [f"{s.value} ({colours[s][0]})" for s in states],
+                                              [colours[s][1] for s in states])
 
     def inputs(self, session: Session, tick: TickRecord, health: HealthState) -> LightInputs:
         """This tick's light inputs, from the driver, the loop's record and the actuator."""

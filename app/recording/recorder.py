@@ -1,9 +1,12 @@
-"""Rerun recording of a session: the animated URDF arm, per-tick telemetry and events on ``sim_time``.
+"""Rerun recording of a session: the animated URDF arm, world bodies, cameras, per-tick telemetry and events on
+``sim_time`` (schema and what a reviewer sees: docs/recording.md).
 
 Per-tick values are buffered in memory and sent with ``send_columns``, one entity's batch at a time in
 rotation, so that each entity is sent at least every ``flush_interval_s`` of simulated time (0.08 s: a
 SIGKILL loses under 0.1 s) and every tick carries an equal share of the sending; logging costs the loop
-one list append per entity per tick plus that share. See README "Recording schema".
+one list append per entity per tick plus that share. At the first tick the review layout of what the
+recording holds is sent (:mod:`app.recording.blueprint`), framed on the arm, the world bodies and the
+cameras; at close the final one (every series, the session's length).
 """
 
 from __future__ import annotations
@@ -17,109 +20,23 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 from rerun.components import ScalarBatch
-from rerun.urdf import UrdfTree
 
 from app.core.errors import ConfigError
+from app.recording.arm import log_arm
+from app.recording.blueprint import default_blueprint, review_blueprint
+from app.recording.content import LAYOUT_PROPERTY, Framing, ReviewContent
+from app.recording.series import LATENCY, StateSeries, legible, state_entity
+from app.recording.urdf_kinematics import JointKinematics, link_origins
+from app.recording.world_shapes import shape_archetypes, shape_corners
 
 if TYPE_CHECKING:
     from worlds.primitives import Shape
 
+__all__ = ["ARM_ENTITY", "JointKinematics", "Recorder", "default_blueprint"]
+
 ARM_ENTITY = "/arm/joint_transforms"
 SCALARS_DESCRIPTOR = rr.Scalars.descriptor_scalars()
 LEVELS = {"info": rr.TextLogLevel.INFO, "warn": rr.TextLogLevel.WARN, "error": rr.TextLogLevel.ERROR}
-
-
-def default_blueprint(cameras: tuple[str, ...] = ()) -> rrb.Blueprint:
-    """The review layout: the 3D scene (arm, world bodies, camera frusta, tool path so far) above the camera
-    images, beside tabs of time series (joints, hydraulics, twist, safety, latency, lights) and the events."""
-    history = rrb.VisibleTimeRanges(rrb.VisibleTimeRange("sim_time", start=rrb.TimeRangeBoundary.infinite(),
-                                                         end=rrb.TimeRangeBoundary.cursor_relative()))
-    scene = rrb.Spatial3DView(name="scene", origin="/", overrides={"/tool_path": history})
-    left = rrb.Vertical(scene, rrb.Horizontal(*(rrb.Spatial2DView(name=f"camera {n}", origin=f"/cameras/{n}/image")
-                                                for n in cameras)), row_shares=[3, 2]) if cameras else scene
-    series = rrb.TimeSeriesView
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            left,
-            rrb.Vertical(
-                rrb.Tabs(
-                    rrb.Vertical(series(name="joints q [rad]", origin="/telemetry/joints/q"),
-                                 series(name="joints qd [rad/s]", origin="/telemetry/joints/qd"),
-                                 series(name="qd command [rad/s]", origin="/telemetry/joints/qd_command"),
-                                 name="joints"),
-                    rrb.Vertical(series(name="valves [0..1, 0.5 closed]", origin="/telemetry/valves"),
-                                 series(name="pressures [Pa]", origin="/telemetry/hydraulics"),
-                                 series(name="torques [N m]", origin="/telemetry/joints/torque"), name="hydraulics"),
-                    rrb.Vertical(series(name="commanded twist", origin="/telemetry/command/twist"),
-                                 series(name="achieved twist", origin="/telemetry/tool/twist"), name="twist"),
-                    rrb.Vertical(series(name="limiter", origin="/telemetry/resolver/limiter"),
-                                 series(name="resolver", origin="/telemetry/resolver"),
-                                 series(name="latency [s]", origin="/telemetry/latency"), name="safety+latency"),
-                    rrb.Vertical(series(name="lights (state index)", origin="/telemetry/lights"),
-                                 rrb.TextLogView(name="light changes", origin="/telemetry/lights"), name="lights"),
-                ),
-                rrb.TextLogView(name="events", origin="/events"),
-                row_shares=[3, 1],
-            ),
-            column_shares=[3, 2],
-        ),
-        collapse_panels=True,
-    )
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of xyzw quaternions, broadcasting over leading axes (..., 4)."""
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz], axis=-1)
-
-
-class JointKinematics:
-    """Joint transforms (parent link -> child link) for many joint values at once, as Rerun columns.
-
-    Equivalent to ``UrdfJoint.compute_transform`` for revolute and prismatic joints, vectorised in numpy
-    (one call per flush instead of one per joint).
-    """
-
-    def __init__(self, tree: UrdfTree, names: list[str]) -> None:
-        joints = [tree.get_joint_by_name(name) for name in names]
-        self.count = len(joints)
-        self.origin = np.array([j.origin_xyz for j in joints])  # (J, 3) [m]
-        self.origin_quat = np.array([_rpy_quat(j.origin_rpy) for j in joints])  # (J, 4) xyzw
-        self.axis = np.array([j.axis for j in joints], dtype=float)  # (J, 3)
-        self.prismatic = np.array([j.joint_type == "prismatic" for j in joints])  # (J,)
-        self.parents = [j.parent_link for j in joints]
-        self.children = [j.child_link for j in joints]
-
-    def transforms(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Child-in-parent translations (T, J, 3) [m] and xyzw quaternions (T, J, 4) for values (T, J)."""
-        angle = np.where(self.prismatic, 0.0, values)[..., None]  # (T, J, 1)
-        q_axis = np.concatenate([self.axis * np.sin(angle / 2), np.cos(angle / 2)], axis=-1)  # (T, J, 4)
-        quat = _quat_mul(self.origin_quat, q_axis)
-        slide = np.where(self.prismatic, values, 0.0)[..., None] * self.axis  # (T, J, 3) in the joint frame
-        return self.origin + _rotate(self.origin_quat, slide), quat
-
-    def columns(self, values: np.ndarray) -> rr.ComponentColumnList:
-        """Transform3D columns for joint values (T, J) [rad or m]: T * J rows, tick-major."""
-        translation, quat = self.transforms(values)
-        ticks = values.shape[0]
-        return rr.Transform3D.columns(translation=translation.reshape(-1, 3), quaternion=quat.reshape(-1, 4),
-                                      parent_frame=self.parents * ticks, child_frame=self.children * ticks)
-
-
-def _rpy_quat(rpy: tuple[float, float, float]) -> np.ndarray:
-    """URDF roll-pitch-yaw [rad] (fixed axes x, y, z) as an xyzw quaternion."""
-    r, p, y = (np.array([np.sin(v / 2), np.cos(v / 2)]) for v in rpy)
-    qx, qy, qz = np.array([r[0], 0, 0, r[1]]), np.array([0, p[0], 0, p[1]]), np.array([0, 0, y[0], y[1]])
-    return _quat_mul(qz, _quat_mul(qy, qx))
-
-
-def _rotate(quat: np.ndarray, vec: np.ndarray) -> np.ndarray:
-    """Rotate vectors (..., 3) by xyzw quaternions (..., 4)."""
-    u, w = quat[..., :3], quat[..., 3:]
-    t = 2 * np.cross(u, vec)
-    return vec + w * t + np.cross(u, t)
 
 
 class Recorder:
@@ -127,7 +44,7 @@ class Recorder:
 
     Args:
         path: output .rrd path (parent folders are created).
-        urdf_path: the arm's URDF, logged with Rerun's URDF loader and animated per tick.
+        urdf_path: the arm's URDF: its visual geometry is logged (:mod:`app.recording.arm`), animated per tick.
         joint_names: chain joint names (their transforms are logged from the joint angles).
         finger_joints: gripper joint names animated from the finger travel [m].
         flush_every: most ticks buffered before a batch is sent.
@@ -141,10 +58,11 @@ class Recorder:
         self.path = path
         self.rec = rr.RecordingStream(application_id)
         self.rec.save(path, default_blueprint=default_blueprint())
-        self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        self.rec.log_file_from_path(urdf_path, static=True)
         self._urdf_path = urdf_path
-        self._kinematics = JointKinematics(UrdfTree.from_file_path(urdf_path), joint_names + finger_joints)
+        self._log_arm()
+        self.joint_names = list(joint_names)
+        self._animated = joint_names + finger_joints  # the joints of tick()'s joint values, in order
+        self._kinematics = JointKinematics(self.arm.tree, self._animated)
         self.n_fingers = len(finger_joints)
         self.flush_every = flush_every
         self.flush_interval_s = flush_interval_s
@@ -154,10 +72,22 @@ class Recorder:
         self._columns: dict[str, list[np.ndarray]] = defaultdict(list)
         self._column_times: dict[str, list[float]] = defaultdict(list)
         self._joint_values: list[np.ndarray] = []
-        self._body_poses: dict[str, list[tuple[float, ...]]] = defaultdict(list)  # world bodies (issue 5)
+        self._body_poses: dict[str, list[tuple[float, ...]]] = defaultdict(list)  # moving world bodies
         self._rotation: deque[str] = deque([ARM_ENTITY])  # entities in the order they are sent
         self._known = {ARM_ENTITY}
         self._last_s = -np.inf  # [s] time of the last tick kept
+        self._states: dict[str, StateSeries] = {}
+        self._widths: dict[str, int] = {}  # values per row of each scalar entity
+        self._cameras: list[str] = []
+        self._shapes: dict[str, Sequence[Shape]] = {}
+        self._first_pose: dict[str, tuple[Sequence[float], Sequence[float]]] = {}
+        self._eyes: list[np.ndarray] = []  # camera positions [m]
+        self._framing: Framing | None = None  # the 3D view's eye, fixed at the first tick
+        self._peaks: dict[str, float] = {}  # [s] the largest latency recorded, per latency series
+
+    def _log_arm(self) -> None:
+        self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self.arm = log_arm(self.rec, self._urdf_path)
 
     def tick(self, time_s: float, joint_values: np.ndarray, values: dict[str, np.ndarray]) -> None:
         """Buffer one control tick: arm joint values (chain [rad] then fingers [m]) and scalar telemetry.
@@ -170,17 +100,30 @@ class Recorder:
             return
         self._times.append(time_s)
         self._joint_values.append(joint_values)
+        for key in self._states.keys() & values.keys():
+            values = {**values, state_entity(key): self._by_state(key, values[key])}
+        for key in LATENCY:
+            if key in values:
+                self._peaks[key] = max(self._peaks.get(key, 0.0), float(np.nan_to_num(values[key][0])))
         for key, value in values.items():
             self._columns[key].append(value)
             self._column_times[key].append(time_s)
             if key not in self._known:
                 self._known.add(key)
                 self._rotation.append(key)
+                self._widths[key] = len(value)
+        if self._framing is None:
+            self._send_layout(self.review_content(joint_values))
         dt, self._last_s = time_s - self._last_s, time_s
         if len(self._times) >= self.flush_every:
             self.flush()
         elif dt > 0:
             self._flush_rotating(dt)
+
+    def _by_state(self, key: str, value: np.ndarray) -> np.ndarray:
+        """One value per state: the state's index while ``key`` holds it, NaN otherwise."""
+        levels = np.arange(len(self._states[key].names), dtype=float)
+        return np.where(levels == float(value[0]), levels, np.nan)
 
     def _flush_rotating(self, dt: float) -> None:
         """Send the next share of entities so each is sent at least every ``flush_interval_s`` [s]: the cost
@@ -227,14 +170,22 @@ class Recorder:
                               "(e.g. 100, 50, 25, 20 or 10 at 100 Hz)")
         self.record_every = round(ratio)
 
+    def state_series(self, path: str, names: Sequence[str], colours: Sequence[tuple[int, int, int]]) -> None:
+        """Declare that the scalar at ``path`` is an index into the states ``names`` (with ``colours``): its
+        plot shows one named, coloured band per state (:func:`~app.recording.series.state_entity`). Call
+        before the first tick."""
+        self._states[path] = StateSeries(tuple(names), tuple(legible(c) for c in colours))
+
+    # -- logged as they happen ----------------------------------------------------------------------------
     def event(self, time_s: float, kind: str, text: str, level: str = "info") -> None:
-        """Log an event (grasp, overload, limiter change, ...) at ``time_s`` [s] on ``/events``."""
+        """Log an event (grasp, overload, limiter change, ...) at ``time_s`` [s] on ``/events``; its text reads
+        ``<time> s [<kind>] <text>``."""
         self.rec.set_time("sim_time", duration=time_s)
-        self.rec.log("/events", rr.TextLog(f"[{kind}] {text}", level=LEVELS[level]))
+        self.rec.log("/events", rr.TextLog(f"{time_s:7.2f} s  [{kind}] {text}", level=LEVELS[level]))
 
     def static_text(self, path: str, text: str) -> None:
-        """Log a static text document (e.g. the session's configuration)."""
-        self.rec.log(path, rr.TextDocument(text), static=True)
+        """Log a static markdown document (e.g. the world's description)."""
+        self.rec.log(path, rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
 
     def text(self, path: str, time_s: float, text: str, rgb: tuple[int, int, int] | None = None,
              level: str = "info") -> None:
@@ -248,15 +199,21 @@ class Recorder:
         self.rec.log(path, rr.EncodedImage(contents=jpeg, media_type="image/jpeg"))
 
     def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
-        """Log a camera's intrinsics (static) on its image entity; OpenGL axes (x right, y up, z back)."""
+        """Log a camera's intrinsics (static) on its image entity ``/cameras/<name>/image``; OpenGL axes
+        (x right, y up, z back). The camera gets a view of its own in the layout."""
         self.rec.log(path, rr.Pinhole(width=width, height=height, focal_length=float(focal_px),
                                       camera_xyz=rr.ViewCoordinates.RUB, image_plane_distance=0.3), static=True)
+        name = path.removeprefix("/cameras/").removesuffix("/image")
+        if name not in self._cameras:
+            self._cameras.append(name)
 
     def pose(self, path: str, time_s: float | None, translation: np.ndarray, rotation: np.ndarray) -> None:
         """Log an entity's pose in the world: translation [m] (3,), rotation (3, 3); static when time_s is None."""
         if time_s is not None:
             self.rec.set_time("sim_time", duration=time_s)
         self.rec.log(path, rr.Transform3D(translation=translation, mat3x3=rotation), static=time_s is None)
+        if self._framing is None and path.startswith("/cameras/"):
+            self._eyes.append(np.asarray(translation, dtype=float))
 
     def strip(self, path: str, time_s: float, points: np.ndarray, rgb: tuple[int, int, int]) -> None:
         """Log a 3D polyline (points (N, 3) [m]) at ``time_s`` [s], e.g. one segment of the tool path."""
@@ -268,9 +225,30 @@ class Recorder:
         self.rec.set_time("sim_time", duration=time_s)
         self.rec.log(path, rr.Scalars(values))
 
+    # -- layout -------------------------------------------------------------------------------------------
     def layout(self, blueprint: rrb.Blueprint) -> None:
         """Replace the recording's saved layout (e.g. once the session knows its cameras)."""
         self.rec.send_blueprint(blueprint, make_active=True, make_default=True)
+
+    def review_content(self, joint_values: np.ndarray | None = None, duration_s: float | None = None) -> ReviewContent:
+        """What the recording holds so far, for the layout (:mod:`app.recording.blueprint`). The first call
+        frames the 3D view on the arm at ``joint_values`` (chain [rad] then fingers [m]; None: at zero), the
+        world bodies logged and the cameras; ``duration_s`` [s] is the session's length once known."""
+        if self._framing is None:
+            values = {} if joint_values is None else dict(zip(self._animated, map(float, joint_values), strict=False))
+            arm = np.array(list(link_origins(self.arm.tree, values).values()))  # (links, 3) [m], the root first
+            bodies = [shape_corners(self._shapes[p], *self._first_pose[p]) for p in self._shapes
+                      if p in self._first_pose]
+            self._framing = Framing.around(np.vstack([arm, *bodies, *(e[None] for e in self._eyes)]), arm[0])
+        return ReviewContent(cameras=tuple(self._cameras), series=dict(self._widths),
+                             joint_names=tuple(self.joint_names), states=dict(self._states), framing=self._framing,
+                             duration_s=duration_s, peaks=dict(self._peaks) if duration_s is not None else {})
+
+    def _send_layout(self, content: ReviewContent) -> None:
+        """Send the review layout of ``content`` and store the content (a recording property) for repair and
+        compaction, which keep only this layout (several would leave the viewer choosing one at random)."""
+        self.layout(review_blueprint(content))
+        self.rec.send_property(LAYOUT_PROPERTY, rr.AnyValues(json=content.to_json()))
 
     def live_viewer(self, executable: str) -> None:
         """Also stream to a live Rerun viewer (``--viewer``): spawns ``executable`` and sends to it over gRPC
@@ -278,35 +256,20 @@ class Recorder:
         layout logged again (sinks cannot be added, only replaced)."""
         rr.spawn(connect=False, executable_path=executable, default_blueprint=default_blueprint())
         self.rec.set_sinks(rr.FileSink(str(self.path)), rr.GrpcSink(), default_blueprint=default_blueprint())
-        self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        self.rec.log_file_from_path(self._urdf_path, static=True)
+        self._log_arm()
 
-    # -- world bodies (task worlds, issue 5) ----------------------------------------------------------------
+    # -- world bodies -------------------------------------------------------------------------------------
     def static_shapes(self, path: str, shapes: Sequence[Shape]) -> None:
         """Log a body's primitives (worlds.primitives.Shape, in the body frame) once, statically, under ``path``."""
-        for kind, group in (("box", "boxes"), ("cylinder", "cylinders"), ("capsule", "capsules")):
-            items = [s for s in shapes if s.kind == kind]
-            if not items:
-                continue
-            centres = np.array([s.position for s in items])  # (k, 3) [m]
-            quats = np.array([s.quaternion for s in items])  # (k, 4) xyzw
-            colours = np.array([s.rgba for s in items])  # (k, 4)
-            if kind == "box":
-                archetype = rr.Boxes3D(centers=centres, half_sizes=[s.size for s in items], quaternions=quats,
-                                       colors=colours, fill_mode="solid")
-            elif kind == "cylinder":
-                archetype = rr.Cylinders3D(lengths=[s.size[1] for s in items], radii=[s.size[0] for s in items],
-                                           centers=centres, quaternions=quats, colors=colours, fill_mode="solid")
-            else:  # Rerun's capsule starts at one end sphere's centre and runs along its +z
-                ends = centres - _rotate(quats, np.array([[0.0, 0.0, s.size[1] / 2] for s in items]))
-                archetype = rr.Capsules3D(lengths=[s.size[1] for s in items], radii=[s.size[0] for s in items],
-                                          translations=ends, quaternions=quats, colors=colours)
+        for group, archetype in shape_archetypes(shapes):
             self.rec.log(f"{path}/{group}", archetype, static=True)
+        self._shapes[path] = shapes
 
     def body_pose(self, path: str, time_s: float | None, position: Sequence[float],
                   quaternion: Sequence[float]) -> None:
         """A world body's pose, position [m] (3,) and xyzw quaternion (4,): static when ``time_s`` is None,
         else buffered and sent with the next batch (call before this tick's :meth:`tick`; thinned like it)."""
+        self._first_pose.setdefault(path, (tuple(position), tuple(quaternion)))
         if time_s is None:
             self.rec.log(path, rr.Transform3D(translation=position, quaternion=quaternion), static=True)
         elif self._ticks_seen % self.record_every == 0:  # the tick that tick() will keep
@@ -318,7 +281,10 @@ class Recorder:
             self._flush_entity(path)
 
     def close(self) -> None:
-        """Flush and finish the file (writes Rerun's footer)."""
+        """Flush, send the final layout (every series, the session's length) and finish the file (writes
+        Rerun's footer)."""
         self.flush()
+        if self._framing is not None:
+            self._send_layout(self.review_content(duration_s=self._last_s))
         self.rec.flush()
         self.rec.disconnect()

@@ -5,6 +5,11 @@ with many small chunks. ``rerun rrd optimize`` reads every complete message, com
 writes a new file with a footer. The Rerun CLI is the one installed next to this Python (the venv's
 ``bin/rerun``), else ``rerun`` on PATH. Without ``-o`` the repaired file replaces FILE (the original is
 kept as FILE.broken until the repaired one is written).
+
+A live recording holds several review layouts (the first tick's, then the final one at close) and
+``rrd optimize`` reorders their activation at random, so the repaired or compacted file keeps exactly one:
+the layout rebuilt from the content the recording stores (``app.recording.content.LAYOUT_PROPERTY``).
+Recordings without it (made before it existed) keep their layouts as they are.
 """
 
 from __future__ import annotations
@@ -41,6 +46,54 @@ def optimize(src: Path, dst: Path, timeout_s: float = 600.0) -> None:
         raise RepairError(f"rerun rrd optimize failed on {src} (exit {out.returncode}):\n{out.stderr[-2000:]}")
 
 
+def stored_layout(path: Path) -> str | None:
+    """The review layout content (JSON) the recording at ``path`` stores, the last one written; None if none."""
+    from rerun.chunk import RrdReader
+
+    from app.recording.content import LAYOUT_PROPERTY
+
+    text = None
+    for chunk in RrdReader(path).stream().filter(content=f"/__properties/{LAYOUT_PROPERTY}"):
+        column = chunk.to_record_batch().column("json")
+        rows = [v for v in column.to_pylist() if v]
+        text = rows[-1][0] if rows else text
+    return text
+
+
+def keep_one_layout(src: Path, dst: Path) -> bool:
+    """Write ``src``'s recording to ``dst`` with only its stored review layout; False (nothing written) if it
+    stores none. The chunks are copied as they are (``src`` is already compacted)."""
+    import rerun as rr
+    from rerun.chunk import RrdReader
+
+    from app.recording.blueprint import review_blueprint
+    from app.recording.content import ReviewContent
+
+    text = stored_layout(src)
+    if text is None:
+        return False
+    reader = RrdReader(src)
+    entry = reader.recordings()[0]
+    rec = rr.RecordingStream(entry.application_id, recording_id=entry.recording_id)
+    rec.save(dst)
+    rec.send_blueprint(review_blueprint(ReviewContent.from_json(text)), make_active=True, make_default=True)
+    rec.send_chunks(reader.stream(store=entry))
+    rec.flush()
+    rec.disconnect()
+    return True
+
+
+def _optimize_one_layout(src: Path, dst: Path) -> None:
+    """:func:`optimize` ``src`` into ``dst``, then keep only its stored layout (module docstring)."""
+    optimize(src, dst)
+    single = dst.with_suffix(".layout.rrd")
+    try:
+        if keep_one_layout(dst, single):
+            single.replace(dst)
+    finally:
+        single.unlink(missing_ok=True)
+
+
 def verify(path: Path, timeout_s: float = 600.0) -> tuple[bool, str]:
     """``rerun rrd verify PATH``: (accepted, its message)."""
     out = subprocess.run([rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True,
@@ -53,11 +106,11 @@ def repair(src: Path, dst: Path | None = None) -> Path:
     if not src.is_file():
         raise ConfigError(f"{src} does not exist; pass the .rrd of the killed session")
     if dst is not None:
-        optimize(src, dst)
+        _optimize_one_layout(src, dst)
         return dst
     tmp = src.with_suffix(".repairing.rrd")
     try:
-        optimize(src, tmp)
+        _optimize_one_layout(src, tmp)
     except BaseException:  # interrupted or failed: SRC is untouched, drop the partial copy
         tmp.unlink(missing_ok=True)
         raise

@@ -35,6 +35,7 @@ from worlds.base import World
 GRIPPER_SPEED = {Gripper.OPEN: 1.0, Gripper.CLOSE: -1.0, Gripper.HOLD: 0.0}
 POSITION_GAIN = 5.0  # [1/s] joint-position mode servo for the velocity interface: qd = gain * (target - q)
 LIMITERS = ("", "nonfinite", "position", "velocity", "singularity")
+LIMITER_COLOURS = ((150, 150, 150), (230, 40, 40), (255, 150, 40), (240, 220, 60), (180, 110, 240))  # as LIMITERS
 
 
 class Session:
@@ -78,6 +79,7 @@ class Session:
         if cfg.record_path is not None:
             self.recorder = Recorder(cfg.record_path, robot.urdf_path, robot.joint_names,
                                      [n for n in robot.off_chain_joints if n.endswith("finger_joint")])
+            self.recorder.state_series("/telemetry/resolver/limiter", [n or "none" for n in LIMITERS], LIMITER_COLOURS)
         self.time_s = 0.0
         self.ignore_contacts: set[int] = set()  # body ids whose contact with the arm is not "contact" (held)
         self._tick = 0

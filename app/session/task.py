@@ -9,7 +9,8 @@ Per control tick (after the physics steps and sensing) it reads the arm's contac
    event;
 4. keeps the peak contact force: the largest summed normal force of one contact pair between the arm, or the
    object it holds, and the environment (non-graspable world bodies and the floor);
-5. records the world's moving bodies' poses (``/world/<body>``) and the task status (``/telemetry/task/*``).
+5. records the world's moving bodies' poses (``/world/<body>``), the task status (``/telemetry/task/*``), the
+   phase changes (``/task/phase``) and, once, a description of the world and its bodies (``/task/world``).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import pybullet
 
 from app.session.grasp import TOUCH_M, GraspConfig, GraspManager
 from app.session.hooks import SessionHook, TickRecord
+from worlds import WORLD_MODULES, get_world_plugin
 from worlds.base import TaskStatus, World, WorldBody
 
 if TYPE_CHECKING:
@@ -83,6 +85,7 @@ class TaskMonitor(SessionHook):
         self._touching: set[tuple[int, int, int]] = set()
         self._moving = [b for b in self.bodies if not b.static]
         self.status = self.world.status(sim)
+        self._phase: str | None = None  # the phase last recorded
         self._logged_shapes = False  # logged at the first tick, after the review hook set the recording up
 
     def _pose(self, b: WorldBody) -> tuple[tuple, tuple]:
@@ -125,6 +128,10 @@ class TaskMonitor(SessionHook):
         if session.recorder is not None:
             if not self._logged_shapes:
                 self._log_shapes(session)
+            if self.status.phase != self._phase:
+                self._phase = self.status.phase
+                session.recorder.text("/task/phase", tick.time_s, f"{tick.time_s:7.2f} s  {self.status.phase or '-'} "
+                                      f"(progress {100 * self.status.progress:.0f}%)")
             for b in self._moving:
                 p, q = self._pose(b)
                 session.recorder.body_pose(f"/world/{b.name}", tick.time_s, p, q)
@@ -135,7 +142,19 @@ class TaskMonitor(SessionHook):
             if b.static:
                 p, q = self._pose(b)
                 session.recorder.body_pose(f"/world/{b.name}", None, p, q)
+        session.recorder.static_text("/task/world", self.describe())
         self._logged_shapes = True
+
+    def describe(self) -> str:
+        """Markdown: the world, what its task asks, its bodies and the task details recorded."""
+        summary = get_world_plugin(self.world.name).summary if self.world.name in WORLD_MODULES else ""
+        lines = [f"**{self.world.name}**: {summary}", "", "| body | kind | shapes |", "|---|---|---|"]
+        for b in self.bodies:
+            kind = "static" if b.static else "graspable" if b.graspable else "moving"
+            lines.append(f"| {b.name} | {kind} | {len(b.shapes)} |")
+        if self.status.details:
+            lines += ["", "details: " + ", ".join(self.status.details)]
+        return "\n".join(lines)
 
     def _collisions(self, session: Session, points: list[tuple], held: WorldBody | None) -> None:
         forces: dict[tuple[int, int, int], float] = {}

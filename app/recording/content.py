@@ -1,0 +1,91 @@
+"""What a recording holds, as its review layout needs it (:class:`ReviewContent`), and the 3D view's framing.
+
+The recorder stores the content as JSON in the recording (``LAYOUT_PROPERTY``), so repair and compaction
+rebuild exactly the layout the session ended with (:mod:`app.recording.repair`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.recording.series import Series, StateSeries, describe
+
+VIEW_FOV_Y_DEG = 55.0  # [deg] the 3D view's vertical field of view (Rerun's default eye)
+LAYOUT_PROPERTY = "review_layout"  # recording property holding the layout's ReviewContent as JSON
+
+
+@dataclass(frozen=True)
+class Framing:
+    """The 3D view's initial eye: position and look target [m] in the world frame."""
+
+    eye_m: tuple[float, float, float]
+    target_m: tuple[float, float, float]
+
+    @classmethod
+    def around(cls, points: np.ndarray, base_m: np.ndarray) -> Framing:
+        """An eye that sees every point (N, 3) [m]: behind and beside the arm's base ``base_m`` (3,), raised,
+        looking at the middle of their bounding box across the base, at a distance that fits the box."""
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        centre = (lo + hi) / 2
+        radius = max(0.5, float(np.linalg.norm(hi - lo)) / 2)
+        across = (centre - base_m) * np.array([1.0, 1.0, 0.0])
+        across = across / np.linalg.norm(across) if np.linalg.norm(across) > 0.05 else np.array([0.0, 1.0, 0.0])
+        side = np.cross([0.0, 0.0, 1.0], across)
+        direction = -0.75 * across - 0.55 * side + 0.45 * np.array([0.0, 0.0, 1.0])  # from the target to the eye
+        distance = 1.15 * radius / np.sin(np.radians(VIEW_FOV_Y_DEG / 2))
+        eye = centre + distance * direction / np.linalg.norm(direction)
+        return cls(tuple(float(v) for v in eye), tuple(float(v) for v in centre))
+
+
+@dataclass(frozen=True)
+class ReviewContent:
+    """What the recording holds, as the layout needs it.
+
+    Attributes:
+        cameras: camera names (``/cameras/<name>/image``).
+        series: scalar entity paths recorded and the number of values in each row.
+        joint_names: the arm's chain joints (names of the per-joint series).
+        states: state-index entities and their states (plotted as named bands).
+        framing: the 3D view's initial eye (None: Rerun's default around the scene).
+        duration_s: the session's length [s] once known: the plots then start ``LEGEND_MARGIN`` of it before
+            t = 0, so each legend (top left) sits over that empty strip instead of the curves.
+        peaks: the largest value of each latency series [s] once known: their plots then span 0 to above it
+            (at least ``LATENCY_FLOOR_S``), so a constant latency still shows on a labelled axis.
+    """
+
+    cameras: tuple[str, ...] = ()
+    series: Mapping[str, int] = field(default_factory=dict)
+    joint_names: tuple[str, ...] = ()
+    states: Mapping[str, StateSeries] = field(default_factory=dict)
+    framing: Framing | None = None
+    duration_s: float | None = None
+    peaks: Mapping[str, float] = field(default_factory=dict)
+
+    def to_json(self) -> str:
+        """This content as JSON (stored in the recording, so repair and compaction rebuild the same layout)."""
+        f = self.framing
+        return json.dumps({"cameras": list(self.cameras), "series": dict(sorted(self.series.items())),
+                           "joint_names": list(self.joint_names),
+                           "states": {p: [list(s.names), [list(c) for c in s.colours]] for p, s in self.states.items()},
+                           "framing": None if f is None else [list(f.eye_m), list(f.target_m)],
+                           "duration_s": self.duration_s, "peaks": dict(self.peaks)})
+
+    @classmethod
+    def from_json(cls, text: str) -> ReviewContent:
+        """The content :meth:`to_json` wrote."""
+        d = json.loads(text)
+        f = d.get("framing")
+        return cls(cameras=tuple(d.get("cameras", ())), series=dict(d.get("series", {})),
+                   joint_names=tuple(d.get("joint_names", ())),
+                   states={p: StateSeries(tuple(n), tuple(tuple(c) for c in cs)) for p, (n, cs) in
+                           d.get("states", {}).items()},
+                   framing=None if f is None else Framing(tuple(f[0]), tuple(f[1])), duration_s=d.get("duration_s"),
+                   peaks=d.get("peaks", {}))
+
+    def describe(self, path: str) -> Series:
+        """Names, colours and unit of the scalar entity ``path`` (a state band's states for its ``by_state``)."""
+        return describe(path, self.series.get(path, 1), self.joint_names)
