@@ -1,0 +1,92 @@
+"""What a reviewer sees in the 3D view, checked on the recording's content (no viewer needed): every logged
+spatial entity (arm, world bodies, tool path, camera frusta and images) has a transform path to the view's
+target frame, for every world, camera configuration and a foreign URDF, and the saved layout targets it."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rerun as rr
+from rerun.chunk import RrdReader
+from rerun.urdf import UrdfTree
+
+from app.core.config import SessionConfig
+from app.operator.cameras import PRESETS
+from app.operator.hooks import add_arguments, build_hooks
+from app.recording.arm import WORLD_FRAME
+from app.recording.frames import TransformGraph
+from app.recording.recorder import Recorder
+from app.session.loop import Session
+from tests.conftest import IIWA_URDF
+from worlds import world_names
+
+
+def _record(tmp_path: Path, world: str, cameras: str) -> Path:
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args(["--cameras", cameras, "--render-in", "loop", "--camera-renderer", "tiny",
+                              "--camera-size", "64x48"])
+    rrd = tmp_path / f"{world}.rrd"
+    cfg = SessionConfig(world=world, duration_s=0.3, record_path=rrd, extra=args)
+    with Session(cfg, hooks=build_hooks(cfg)) as session:
+        session.run()
+    return rrd
+
+
+def _target_frames(rrd: Path) -> set[str]:
+    """Every 3D view's target frame in the recording's saved layouts."""
+    reader = RrdReader(rrd)
+    frames = set()
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            batch = chunk.to_record_batch()
+            if "SpatialInformation:target_frame" in batch.schema.names:
+                frames.update(v[0] for v in batch.column("SpatialInformation:target_frame").to_pylist() if v)
+    return frames
+
+
+@pytest.mark.parametrize("cameras", list(PRESETS))
+@pytest.mark.parametrize("world", world_names())
+def test_every_entity_reaches_the_views_frame(tmp_path: Path, world: str, cameras: str) -> None:
+    rrd = _record(tmp_path, world, cameras)
+    graph = TransformGraph.from_rrd(rrd)
+    assert graph.unreachable() == {}
+    drawn = graph.spatial
+    assert any(p.startswith("/hmm_arm/visual_geometries/") for p in drawn)
+    assert not any("collision_geometries" in p for p in drawn)  # only the visuals: no overlaid copies
+    if world != "empty":
+        assert any(p.startswith("/world/") for p in drawn)
+    for name in PRESETS[cameras]:
+        assert f"/cameras/{name}/image" in drawn
+    assert _target_frames(rrd) == {WORLD_FRAME}
+
+
+def test_a_foreign_urdf_hangs_from_the_world_frame(tmp_path: Path) -> None:
+    names = [j.name for j in UrdfTree.from_file_path(IIWA_URDF).joints() if j.joint_type == "revolute"]
+    rrd = tmp_path / "iiwa.rrd"
+    rec = Recorder(rrd, IIWA_URDF, names, [])
+    for i in range(3):
+        rec.tick(0.01 * i, np.full(len(names), 0.1 * i), {"/telemetry/joints/q": np.zeros(len(names))})
+    rec.close()
+    graph = TransformGraph.from_rrd(rrd)
+    assert graph.unreachable() == {}
+    assert {p for p in graph.spatial if p.startswith("/lbr_iiwa/visual_geometries/")}
+    assert graph.root("lbr_iiwa_link_7") == WORLD_FRAME  # through every joint to the root link, then the world
+
+
+def test_the_check_finds_an_entity_in_a_frame_nothing_joins(tmp_path: Path) -> None:
+    rrd = tmp_path / "loose.rrd"
+    rec = rr.RecordingStream("frames_test")
+    rec.save(rrd)
+    rec.log("/arm/link", rr.Boxes3D(half_sizes=[0.1, 0.1, 0.1]), rr.CoordinateFrame("base"), static=True)
+    rec.log("/world/box", rr.Boxes3D(half_sizes=[0.1, 0.1, 0.1]), static=True)
+    rec.log("/tf", rr.Transform3D(translation=[0, 0, 1], parent_frame="base", child_frame="link_1"), static=True)
+    rec.log("/arm/tool", rr.Points3D([[0, 0, 0]]), rr.CoordinateFrame("link_1"), static=True)
+    rec.flush()
+    rec.disconnect()
+    graph = TransformGraph.from_rrd(rrd)
+    assert graph.unreachable() == {"/arm/link": "base", "/arm/tool": "base"}  # /world/box hangs from tf#/
+    assert graph.unreachable("base") == {"/world/box": WORLD_FRAME}
