@@ -14,6 +14,7 @@ session cleanly. Headless sessions build no console: the same state is in the re
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import cv2
@@ -28,8 +29,43 @@ if TYPE_CHECKING:
     from app.session.loop import Session
 
 BG, FG, DIM, WARN = (22, 24, 30), (230, 230, 230), (90, 95, 105), (230, 60, 50)
-TILE = (320, 240)  # [px] camera tile size on screen
+LABEL_BG = (0, 0, 0, 170)  # behind text drawn over a camera picture (readable on sky and floor alike)
+TILE = (320, 240)  # [px] the smallest camera tile on screen (4:3)
 DRIVER_STRIP_H = 120  # [px] height of the strip a driver may draw into
+STATUS_W, BARS_W = 380, 340  # [px] the status column (lights, command, limiter, task) and the joint bars
+LINE_H, ROW_H = 24, 18  # [px] a status line, a joint bar row
+
+
+@dataclass(frozen=True)
+class ConsoleLayout:
+    """Where everything sits [px]: camera tiles across the whole width (4:3, as large as the width allows up to
+    640 x 480), then the status column at the left and the joint bars at the right, then the driver's strip.
+
+    Attributes:
+        width, height: the window.
+        tile: one camera tile (w, h); tiles_x: x of the first tile (the row is centred).
+        status_y: top of the status area; bars_x: left of the joint bars; strip_h: the driver's strip (0: none).
+    """
+
+    width: int
+    height: int
+    tile: tuple[int, int]
+    tiles_x: int
+    status_y: int
+    bars_x: int
+    strip_h: int
+
+    @classmethod
+    def fit(cls, n_cams: int, n_joints: int, strip: bool) -> ConsoleLayout:
+        """The layout for ``n_cams`` camera tiles, ``n_joints`` joint bars and a driver strip or not."""
+        width = max(STATUS_W + BARS_W + 20, TILE[0] * n_cams)
+        tile_w = min(640, width // n_cams) // 4 * 4 if n_cams else 0  # a multiple of 4: exactly 4:3
+        tile = (tile_w, tile_w * 3 // 4)
+        status_h = max(2 * 46 + 5 * LINE_H, ROW_H * n_joints) + 20
+        status_y = tile[1] + 10
+        strip_h = DRIVER_STRIP_H if strip else 0
+        return cls(width, status_y + status_h + strip_h, tile, (width - n_cams * tile_w) // 2, status_y,
+                   width - BARS_W, strip_h)
 
 
 class ConsoleHook(SessionHook):
@@ -62,17 +98,16 @@ class ConsoleHook(SessionHook):
         pygame.font.init()
         self._pg = pygame
         n_cams = len(self.cameras.settings.names) if self.cameras is not None else 0
-        width = max(960, TILE[0] * n_cams)
-        self._cam_h = TILE[1] if n_cams else 0
-        self._status_y = self._cam_h + 10
-        height = self._status_y + 300 + DRIVER_STRIP_H
+        attach = getattr(session.driver, "attach_surface", None)
+        self.layout = ConsoleLayout.fit(n_cams, session.robot.n, strip=callable(attach))
+        self._status_y = self.layout.status_y
+        width, height = self.layout.width, self.layout.height
         self.screen = pygame.display.set_mode((width, height))
         pygame.display.set_caption("hmm teleop: operator console")
         self.font = pygame.font.Font(None, 22)
         self._tiles: dict[str, tuple[float, object]] = {}
         self._glyphs: dict[tuple[str, tuple[int, int, int]], object] = {}
         self._last_draw_s = -np.inf
-        attach = getattr(session.driver, "attach_surface", None)
         if callable(attach):
             attach(self.screen.subsurface((0, height - DRIVER_STRIP_H, width, DRIVER_STRIP_H)))
         elif hasattr(session.driver, "_screen"):  # a pygame-window driver that cannot share the window
@@ -90,76 +125,98 @@ class ConsoleHook(SessionHook):
             self.draw(session, tick)
 
     # -- drawing ------------------------------------------------------------------------------------------
-    def _text(self, text: str, pos: tuple[int, int], colour: tuple[int, int, int] = FG) -> None:
+    def _glyph(self, text: str, colour: tuple[int, int, int]) -> object:
         key = (text, colour)
         surf = self._glyphs.get(key)
         if surf is None:  # most labels repeat from one redraw to the next: render each once
             if len(self._glyphs) > 512:
                 self._glyphs.clear()
             surf = self._glyphs[key] = self.font.render(text, True, colour)
+        return surf
+
+    def _fit(self, text: str, width: int) -> str:
+        """``text`` cut (with "...") to at most ``width`` [px] in the console font."""
+        if self.font.size(text)[0] <= width:
+            return text
+        while text and self.font.size(text + "...")[0] > width:
+            text = text[:-1]
+        return text + "..."
+
+    def _text(self, text: str, pos: tuple[int, int], colour: tuple[int, int, int] = FG,
+              width: int = STATUS_W - 20) -> None:
+        """Draw one line at ``pos``, cut to ``width`` [px] so it never runs into the next column."""
+        self.screen.blit(self._glyph(self._fit(text, width), colour), pos)
+
+    def _label(self, text: str, pos: tuple[int, int], colour: tuple[int, int, int] = FG) -> None:
+        """Text over a camera picture, on a dark translucent box."""
+        surf = self._glyph(text, colour)
+        box = self._pg.Surface((surf.get_width() + 8, surf.get_height() + 4), self._pg.SRCALPHA)
+        box.fill(LABEL_BG)
+        self.screen.blit(box, (pos[0] - 4, pos[1] - 2))
         self.screen.blit(surf, pos)
 
     def _camera_tiles(self) -> None:
-        pg = self._pg
+        pg, size = self._pg, self.layout.tile
         for i, name in enumerate(self.cameras.settings.names if self.cameras is not None else ()):
-            rect = pg.Rect(i * TILE[0], 0, *TILE)
+            rect = pg.Rect(self.layout.tiles_x + i * size[0], 0, *size)
             shown = self.cameras.latest.get(name)
             if shown is None:
                 pg.draw.rect(self.screen, (0, 0, 0), rect)
-                self._text(f"{name}: waiting for the first frame", (rect.x + 8, rect.y + 8), DIM)
+                self._label(f"{name}: waiting for the first frame", (rect.x + 8, rect.y + 8), DIM)
                 continue
             jpeg, t = shown
             cached = self._tiles.get(name)
             if cached is None or cached[0] != t:  # decode only frames not drawn yet
                 bgr = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)  # (H, W, 3) uint8
                 surf = pg.image.frombuffer(bgr.tobytes(), (bgr.shape[1], bgr.shape[0]), "BGR")
-                cached = (t, pg.transform.smoothscale(surf, TILE) if surf.get_size() != TILE else surf)
+                cached = (t, pg.transform.smoothscale(surf, size) if surf.get_size() != size else surf)
                 self._tiles[name] = cached
             self.screen.blit(cached[1], rect)
-            self._text(f"{name}  {1e3 * (self._tick.time_s - t):.0f} ms old", (rect.x + 6, rect.y + 4))
+            self._label(f"{name}  {1e3 * (self._tick.time_s - t):.0f} ms old", (rect.x + 8, rect.y + 6))
 
     def _light(self, which: str, label: str, x: int, y: int) -> None:
         name, rgb = self.lights.colour(which)
         machine = self.lights.interface if which == "interface" else self.lights.manipulator
         self._pg.draw.circle(self.screen, rgb, (x + 16, y + 16), 14)
-        self._text(f"{label}: {machine.state.value} ({name})", (x + 40, y + 2))
+        self._text(f"{label}: {machine.state.value} ({name})", (x + 40, y + 2), width=STATUS_W - 60)
         reason = self.lights.reason[which]
         if reason:
-            self._text(reason[:60], (x + 40, y + 20), DIM)
+            self._text(reason, (x + 40, y + 20), DIM, width=STATUS_W - 60)
 
     def _joint_bars(self, session: Session, x: int, y: int) -> None:
         pg, robot = self._pg, session.robot
         q = self._tick.observation.q
         frac = (q - robot.lower) / (robot.upper - robot.lower)  # (n,) position within the range
         for i, name in enumerate(robot.joint_names):
-            row = y + 18 * i
+            row = y + ROW_H * i
             near = min(frac[i], 1 - frac[i]) < self.warn_fraction
-            self._text(name[:14], (x, row), WARN if near else FG)
+            self._text(name, (x, row), WARN if near else FG, width=115)
             pg.draw.rect(self.screen, DIM, (x + 120, row + 3, 200, 10), 1)
             pos = int(np.clip(frac[i], 0, 1) * 196)
             pg.draw.rect(self.screen, WARN if near else (80, 200, 120), (x + 120 + pos, row + 1, 4, 14))
 
     def draw(self, session: Session, tick: TickRecord) -> None:
-        """Redraw the whole console for ``tick``."""
-        pg, cmd = self._pg, tick.command
-        self.screen.fill(BG, (0, 0, self.screen.get_width(), self.screen.get_height() - DRIVER_STRIP_H))
+        """Redraw the whole console for ``tick``: status lines in the left column, joint bars in the right."""
+        pg, cmd, lay = self._pg, tick.command, self.layout
+        self.screen.fill(BG, (0, 0, lay.width, lay.height - lay.strip_h))
         self._camera_tiles()
-        x, y = 10, self._status_y
+        x, y = 10, lay.status_y
         if self.lights is not None:
             self._light("interface", "interface", x, y)
             self._light("manipulator", "manipulator", x, y + 46)
-        speed = f"{cmd.speed_scale:.2f}"
-        self._text(f"mode {cmd.mode.value}   frame {cmd.frame.value}   speed {speed}   gripper {cmd.gripper.value}"
-                   f"   dead-man {'HELD' if cmd.enable else 'released'}", (x, y + 100))
+        y += 2 * 46
+        self._text(f"mode {cmd.mode.value}   frame {cmd.frame.value}   speed {cmd.speed_scale:.2f}", (x, y))
+        self._text(f"gripper {cmd.gripper.value}   dead-man {'HELD' if cmd.enable else 'released'}", (x, y + LINE_H))
         limiter = tick.safety.limiter
         self._text(f"limiter: {limiter or 'none'}" + (f" (severity {tick.safety.severity:.2f})" if limiter else ""),
-                   (x, y + 124), WARN if limiter else FG)
+                   (x, y + 2 * LINE_H), WARN if limiter else FG)
         status = session.world.status(session.sim)
         self._text(f"task: {status.phase or '-'}   progress {100 * status.progress:.0f}%"
-                   f"{'   SUCCESS' if status.success else ''}   t = {tick.time_s:.1f} s", (x, y + 148))
-        pg.draw.rect(self.screen, DIM, (x, y + 172, 300, 10), 1)
-        pg.draw.rect(self.screen, (80, 160, 255), (x, y + 172, int(300 * np.clip(status.progress, 0, 1)), 10))
-        self._joint_bars(session, 480, y)
+                   f"{'   SUCCESS' if status.success else ''}   t = {tick.time_s:.1f} s", (x, y + 3 * LINE_H))
+        bar_y = y + 4 * LINE_H + 4
+        pg.draw.rect(self.screen, DIM, (x, bar_y, STATUS_W - 40, 10), 1)
+        pg.draw.rect(self.screen, (80, 160, 255), (x, bar_y, int((STATUS_W - 40) * np.clip(status.progress, 0, 1)), 10))
+        self._joint_bars(session, lay.bars_x, lay.status_y)
         pg.display.flip()
         self.redraws += 1
 
