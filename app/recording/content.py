@@ -7,12 +7,19 @@ rebuild exactly the layout the session ended with (:mod:`app.recording.repair`).
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+from rerun.urdf import UrdfTree
 
-from app.recording.series import Series, StateSeries, describe
+from app.recording.series import LATENCY, Series, StateSeries, describe
+from app.recording.urdf_kinematics import link_origins
+from app.recording.world_shapes import shape_corners
+
+if TYPE_CHECKING:
+    from worlds.primitives import Shape
 
 VIEW_FOV_Y_DEG = 55.0  # [deg] the 3D view's vertical field of view (Rerun's default eye)
 LAYOUT_PROPERTY = "review_layout"  # recording property holding the layout's ReviewContent as JSON
@@ -89,3 +96,47 @@ class ReviewContent:
     def describe(self, path: str) -> Series:
         """Names, colours and unit of the scalar entity ``path`` (a state band's states for its ``by_state``)."""
         return describe(path, self.series.get(path, 1), self.joint_names)
+
+
+class ContentTracker:
+    """Collects, as the recorder logs them, what the layout needs: cameras, world bodies, series and their
+    widths, declared states, latency peaks; frames the 3D view once (:meth:`content`).
+
+    Args:
+        tree: the arm's URDF; animated: the joints of the recorder's joint values, in order;
+        joint_names: the chain joints.
+    """
+
+    def __init__(self, tree: UrdfTree, animated: Sequence[str], joint_names: Sequence[str]) -> None:
+        self.tree, self.animated, self.joint_names = tree, list(animated), tuple(joint_names)
+        self.states: dict[str, StateSeries] = {}
+        self.widths: dict[str, int] = {}  # values per row of each scalar entity
+        self.cameras: list[str] = []
+        self.shapes: dict[str, Sequence[Shape]] = {}
+        self.first_pose: dict[str, tuple[Sequence[float], Sequence[float]]] = {}
+        self.eyes: list[np.ndarray] = []  # camera positions [m] before the framing
+        self.peaks: dict[str, float] = {}  # [s] the largest latency, per latency series
+        self.framing: Framing | None = None
+
+    def add_camera(self, name: str) -> None:
+        if name not in self.cameras:
+            self.cameras.append(name)
+
+    def add_peaks(self, values: Mapping[str, np.ndarray]) -> None:
+        """Keep the largest value of each latency series in one tick's ``values``."""
+        for key in LATENCY:
+            if key in values:
+                self.peaks[key] = max(self.peaks.get(key, 0.0), float(np.nan_to_num(values[key][0])))
+
+    def content(self, joint_values: np.ndarray | None = None, duration_s: float | None = None) -> ReviewContent:
+        """What the recording holds so far. The first call frames the 3D view on the arm at ``joint_values``
+        (the animated joints [rad or m]; None: at zero), the world bodies and the cameras logged until then;
+        ``duration_s`` [s] is the session's length once known (the peaks count only then)."""
+        if self.framing is None:
+            values = {} if joint_values is None else dict(zip(self.animated, map(float, joint_values), strict=False))
+            arm = np.array(list(link_origins(self.tree, values).values()))  # (links, 3) [m], the root first
+            bodies = [shape_corners(self.shapes[p], *self.first_pose[p]) for p in self.shapes if p in self.first_pose]
+            self.framing = Framing.around(np.vstack([arm, *bodies, *(e[None] for e in self.eyes)]), arm[0])
+        return ReviewContent(cameras=tuple(self.cameras), series=dict(self.widths), joint_names=self.joint_names,
+                             states=dict(self.states), framing=self.framing, duration_s=duration_s,
+                             peaks=dict(self.peaks) if duration_s is not None else {})

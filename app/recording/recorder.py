@@ -24,10 +24,10 @@ from rerun.components import ScalarBatch
 from app.core.errors import ConfigError
 from app.recording.arm import log_arm
 from app.recording.blueprint import default_blueprint, review_blueprint
-from app.recording.content import LAYOUT_PROPERTY, Framing, ReviewContent
-from app.recording.series import LATENCY, StateSeries, legible, state_entity
-from app.recording.urdf_kinematics import JointKinematics, link_origins
-from app.recording.world_shapes import shape_archetypes, shape_corners
+from app.recording.content import LAYOUT_PROPERTY, ContentTracker, ReviewContent
+from app.recording.series import StateSeries, legible, state_entity
+from app.recording.urdf_kinematics import JointKinematics
+from app.recording.world_shapes import shape_archetypes
 
 if TYPE_CHECKING:
     from worlds.primitives import Shape
@@ -63,6 +63,7 @@ class Recorder:
         self.joint_names = list(joint_names)
         self._animated = joint_names + finger_joints  # the joints of tick()'s joint values, in order
         self._kinematics = JointKinematics(self.arm.tree, self._animated)
+        self.contents = ContentTracker(self.arm.tree, self._animated, joint_names)
         self.n_fingers = len(finger_joints)
         self.flush_every = flush_every
         self.flush_interval_s = flush_interval_s
@@ -76,14 +77,7 @@ class Recorder:
         self._rotation: deque[str] = deque([ARM_ENTITY])  # entities in the order they are sent
         self._known = {ARM_ENTITY}
         self._last_s = -np.inf  # [s] time of the last tick kept
-        self._states: dict[str, StateSeries] = {}
-        self._widths: dict[str, int] = {}  # values per row of each scalar entity
-        self._cameras: list[str] = []
-        self._shapes: dict[str, Sequence[Shape]] = {}
-        self._first_pose: dict[str, tuple[Sequence[float], Sequence[float]]] = {}
-        self._eyes: list[np.ndarray] = []  # camera positions [m]
-        self._framing: Framing | None = None  # the 3D view's eye, fixed at the first tick
-        self._peaks: dict[str, float] = {}  # [s] the largest latency recorded, per latency series
+        self._states = self.contents.states  # state-index entities, declared before the first tick
 
     def _log_arm(self) -> None:
         self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -102,17 +96,15 @@ class Recorder:
         self._joint_values.append(joint_values)
         for key in self._states.keys() & values.keys():
             values = {**values, state_entity(key): self._by_state(key, values[key])}
-        for key in LATENCY:
-            if key in values:
-                self._peaks[key] = max(self._peaks.get(key, 0.0), float(np.nan_to_num(values[key][0])))
+        self.contents.add_peaks(values)
         for key, value in values.items():
             self._columns[key].append(value)
             self._column_times[key].append(time_s)
             if key not in self._known:
                 self._known.add(key)
                 self._rotation.append(key)
-                self._widths[key] = len(value)
-        if self._framing is None:
+                self.contents.widths[key] = len(value)
+        if self.contents.framing is None:
             self._send_layout(self.review_content(joint_values))
         dt, self._last_s = time_s - self._last_s, time_s
         if len(self._times) >= self.flush_every:
@@ -203,17 +195,15 @@ class Recorder:
         (x right, y up, z back). The camera gets a view of its own in the layout."""
         self.rec.log(path, rr.Pinhole(width=width, height=height, focal_length=float(focal_px),
                                       camera_xyz=rr.ViewCoordinates.RUB, image_plane_distance=0.3), static=True)
-        name = path.removeprefix("/cameras/").removesuffix("/image")
-        if name not in self._cameras:
-            self._cameras.append(name)
+        self.contents.add_camera(path.removeprefix("/cameras/").removesuffix("/image"))
 
     def pose(self, path: str, time_s: float | None, translation: np.ndarray, rotation: np.ndarray) -> None:
         """Log an entity's pose in the world: translation [m] (3,), rotation (3, 3); static when time_s is None."""
         if time_s is not None:
             self.rec.set_time("sim_time", duration=time_s)
         self.rec.log(path, rr.Transform3D(translation=translation, mat3x3=rotation), static=time_s is None)
-        if self._framing is None and path.startswith("/cameras/"):
-            self._eyes.append(np.asarray(translation, dtype=float))
+        if self.contents.framing is None and path.startswith("/cameras/"):
+            self.contents.eyes.append(np.asarray(translation, dtype=float))
 
     def strip(self, path: str, time_s: float, points: np.ndarray, rgb: tuple[int, int, int]) -> None:
         """Log a 3D polyline (points (N, 3) [m]) at ``time_s`` [s], e.g. one segment of the tool path."""
@@ -231,18 +221,8 @@ class Recorder:
         self.rec.send_blueprint(blueprint, make_active=True, make_default=True)
 
     def review_content(self, joint_values: np.ndarray | None = None, duration_s: float | None = None) -> ReviewContent:
-        """What the recording holds so far, for the layout (:mod:`app.recording.blueprint`). The first call
-        frames the 3D view on the arm at ``joint_values`` (chain [rad] then fingers [m]; None: at zero), the
-        world bodies logged and the cameras; ``duration_s`` [s] is the session's length once known."""
-        if self._framing is None:
-            values = {} if joint_values is None else dict(zip(self._animated, map(float, joint_values), strict=False))
-            arm = np.array(list(link_origins(self.arm.tree, values).values()))  # (links, 3) [m], the root first
-            bodies = [shape_corners(self._shapes[p], *self._first_pose[p]) for p in self._shapes
-                      if p in self._first_pose]
-            self._framing = Framing.around(np.vstack([arm, *bodies, *(e[None] for e in self._eyes)]), arm[0])
-        return ReviewContent(cameras=tuple(self._cameras), series=dict(self._widths),
-                             joint_names=tuple(self.joint_names), states=dict(self._states), framing=self._framing,
-                             duration_s=duration_s, peaks=dict(self._peaks) if duration_s is not None else {})
+        """What the recording holds so far, for the layout (:meth:`ContentTracker.content`)."""
+        return self.contents.content(joint_values, duration_s)
 
     def _send_layout(self, content: ReviewContent) -> None:
         """Send the review layout of ``content`` and store the content (a recording property) for repair and
@@ -263,13 +243,13 @@ class Recorder:
         """Log a body's primitives (worlds.primitives.Shape, in the body frame) once, statically, under ``path``."""
         for group, archetype in shape_archetypes(shapes):
             self.rec.log(f"{path}/{group}", archetype, static=True)
-        self._shapes[path] = shapes
+        self.contents.shapes[path] = shapes
 
     def body_pose(self, path: str, time_s: float | None, position: Sequence[float],
                   quaternion: Sequence[float]) -> None:
         """A world body's pose, position [m] (3,) and xyzw quaternion (4,): static when ``time_s`` is None,
         else buffered and sent with the next batch (call before this tick's :meth:`tick`; thinned like it)."""
-        self._first_pose.setdefault(path, (tuple(position), tuple(quaternion)))
+        self.contents.first_pose.setdefault(path, (tuple(position), tuple(quaternion)))
         if time_s is None:
             self.rec.log(path, rr.Transform3D(translation=position, quaternion=quaternion), static=True)
         elif self._ticks_seen % self.record_every == 0:  # the tick that tick() will keep
@@ -284,7 +264,7 @@ class Recorder:
         """Flush, send the final layout (every series, the session's length) and finish the file (writes
         Rerun's footer)."""
         self.flush()
-        if self._framing is not None:
+        if self.contents.framing is not None:
             self._send_layout(self.review_content(duration_s=self._last_s))
         self.rec.flush()
         self.rec.disconnect()
