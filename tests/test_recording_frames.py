@@ -90,3 +90,16 @@ def test_the_check_finds_an_entity_in_a_frame_nothing_joins(tmp_path: Path) -> N
     graph = TransformGraph.from_rrd(rrd)
     assert graph.unreachable() == {"/arm/link": "base", "/arm/tool": "base"}  # /world/box hangs from tf#/
     assert graph.unreachable("base") == {"/world/box": WORLD_FRAME}
+
+
+def test_every_body_and_the_arm_stand_where_they_start_from_t0(tmp_path: Path) -> None:
+    rrd = _record(tmp_path, "hoist_chain", "none")  # a chain of moving bodies
+    first: dict[str, int] = {}
+    for chunk in RrdReader(rrd).stream():
+        batch = chunk.to_record_batch()
+        if "sim_time" in batch.schema.names and "Transform3D:translation" in batch.schema.names:
+            t0 = min(batch.column("sim_time").cast("int64").to_pylist())
+            first[chunk.entity_path] = min(first.get(chunk.entity_path, t0), t0)
+    moving = [p for p in first if p.startswith("/world/chain/")]
+    assert moving and all(first[p] == 0 for p in moving)  # [ns] not only from the first tick on
+    assert first["/arm/joint_transforms"] == 0

@@ -236,7 +236,7 @@ def test_recording_has_world_bodies_task_status_and_grasp_events(tmp_path) -> No
             texts += [str(v) for v in batch.column("TextLog:text").to_pylist()]
     assert "Capsules3D:radii" in components["/world/pin/capsules"]
     assert "Boxes3D:half_sizes" in components["/world/clevis/front_plate/boxes"]
-    assert rows["/world/pin"] == 600  # its pose every tick
+    assert rows["/world/pin"] == 601  # its pose at the start and every tick
     assert rows["/world/wall"] == 1  # static bodies once
     for path in ("/telemetry/task/progress", "/telemetry/task/success", "/telemetry/task/insertion_depth_m"):
         assert "Scalars:scalars" in components[path], path

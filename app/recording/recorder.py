@@ -112,6 +112,12 @@ class Recorder:
         elif dt > 0:
             self._flush_rotating(dt)
 
+    def arm_pose(self, time_s: float, joint_values: np.ndarray) -> None:
+        """Buffer the arm's joint values (chain [rad] then fingers [m]) at ``time_s`` [s] without telemetry,
+        e.g. the start state, so the arm stands where it starts from t = 0 (before the first tick)."""
+        self._times.append(time_s)
+        self._joint_values.append(joint_values)
+
     def _by_state(self, key: str, value: np.ndarray) -> np.ndarray:
         """One value per state: the state's index while ``key`` holds it, NaN otherwise."""
         levels = np.arange(len(self._states[key].names), dtype=float)

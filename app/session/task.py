@@ -87,6 +87,8 @@ class TaskMonitor(SessionHook):
         self.status = self.world.status(sim)
         self._phase: str | None = None  # the phase last recorded
         self._logged_shapes = False  # logged at the first tick, after the review hook set the recording up
+        js = sim.joint_state()  # the scene at the start, recorded with the shapes (the first tick is later)
+        self._start = (session.time_s, js.q.copy(), js.finger_travel_m, [(b, *self._pose(b)) for b in self._moving])
 
     def _pose(self, b: WorldBody) -> tuple[tuple, tuple]:
         c = self.sim.client
@@ -137,6 +139,11 @@ class TaskMonitor(SessionHook):
                 session.recorder.body_pose(f"/world/{b.name}", tick.time_s, p, q)
 
     def _log_shapes(self, session: Session) -> None:
+        rec = session.recorder
+        start_s, q, fingers, poses = self._start
+        rec.arm_pose(start_s, np.concatenate([q, np.full(rec.n_fingers, fingers)]))
+        for b, p, quat in poses:
+            rec.body_pose(f"/world/{b.name}", start_s, p, quat)
         for b in self.bodies:
             session.recorder.static_shapes(f"/world/{b.name}", b.shapes)
             if b.static:
