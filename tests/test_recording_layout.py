@@ -154,3 +154,33 @@ def test_a_recording_without_a_stored_layout_keeps_its_own(tmp_path: Path) -> No
     rec.disconnect()
     compact(rrd)
     assert verify(rrd)[0] and stored_layout(rrd) is None and len(RrdReader(rrd).blueprints()) == 2
+
+
+def test_a_state_index_is_recorded_as_named_bands_where_it_changes(tmp_path: Path) -> None:
+    from app.recording.recorder import Recorder
+    from tests.conftest import HMM_URDF
+
+    rrd = tmp_path / "states.rrd"
+    rec = Recorder(rrd, HMM_URDF, JOINTS, [])
+    rec.state_series("/telemetry/lights/interface", ["off", "on", "actuated"], [(60, 60, 60), (0, 200, 60),
+                                                                                  (255, 140, 0)])
+    states = [1] * 30 + [2] * 40 + [1] * 30  # on, actuated from 0.30 s, on again from 0.70 s
+    for i, state in enumerate(states):
+        rec.tick(0.01 * i, np.zeros(7), {"/telemetry/lights/interface": np.array([float(state)])})
+    rec.close()
+    rows = []
+    for chunk in RrdReader(rrd).stream().filter(content="/telemetry/states/lights/interface"):
+        batch = chunk.to_record_batch()
+        if "Scalars:scalars" in batch.schema.names:
+            rows += zip(batch.column("sim_time").cast("int64").to_pylist(), batch.column("Scalars:scalars").to_pylist(),
+                        strict=True)
+    rows.sort(key=lambda r: r[0])
+    assert len(rows) == 7  # 2 at the start, 2 per change, 1 at the end: not one per tick
+    band = {t: [None if np.isnan(v) else v for v in values] for t, values in rows}
+    assert band[300_000_000] == [None, 1.0, 2.0]  # [ns] at the change both bands meet...
+    assert band[300_000_001] == [None, None, 2.0]  # ...and the old one stops
+    assert band[990_000_000] == [None, 1.0, None]  # the last band runs to the end
+    compact(rrd)
+    (layout,) = _layouts(rrd)
+    assert any(e.get("/telemetry/states/lights/interface", {}).get("names") == ["off", "on", "actuated"]
+               for e in layout["lines"].values())

@@ -78,6 +78,7 @@ class Recorder:
         self._known = {ARM_ENTITY}
         self._last_s = -np.inf  # [s] time of the last tick kept
         self._states = self.contents.states  # state-index entities, declared before the first tick
+        self._state_now: dict[str, tuple[int, float]] = {}  # state entity -> (index, since [s])
 
     def _log_arm(self) -> None:
         self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -90,20 +91,15 @@ class Recorder:
         With :meth:`set_rate` only one tick in ``record_every`` is kept.
         """
         self._ticks_seen += 1
+        for key in self._states.keys() & values.keys():  # every tick, thinned or not: changes are rare
+            self._state_change(key, time_s, int(values[key][0]))
         if (self._ticks_seen - 1) % self.record_every:
             return
         self._times.append(time_s)
         self._joint_values.append(joint_values)
-        for key in self._states.keys() & values.keys():
-            values = {**values, state_entity(key): self._by_state(key, values[key])}
         self.contents.add_peaks(values)
         for key, value in values.items():
-            self._columns[key].append(value)
-            self._column_times[key].append(time_s)
-            if key not in self._known:
-                self._known.add(key)
-                self._rotation.append(key)
-                self.contents.widths[key] = len(value)
+            self._buffer(key, time_s, value)
         if self.contents.framing is None:
             self._send_layout(self.review_content(joint_values))
         dt, self._last_s = time_s - self._last_s, time_s
@@ -118,10 +114,36 @@ class Recorder:
         self._times.append(time_s)
         self._joint_values.append(joint_values)
 
-    def _by_state(self, key: str, value: np.ndarray) -> np.ndarray:
-        """One value per state: the state's index while ``key`` holds it, NaN otherwise."""
+    def _buffer(self, key: str, time_s: float, value: np.ndarray) -> None:
+        self._columns[key].append(value)
+        self._column_times[key].append(time_s)
+        if key not in self._known:
+            self._known.add(key)
+            self._rotation.append(key)
+            self.contents.widths[key] = len(value)
+
+    def _state_change(self, key: str, time_s: float, index: int) -> None:
+        """Record the bands of the state index ``key`` (:func:`~app.recording.series.state_entity`) where it
+        changes: one value per state, the state's index while in it and NaN otherwise. A change at t writes
+        the old band's end and the new band's start at t, then the old band's gap 1 ns later (two rows per
+        change instead of one per tick); :meth:`close` ends the last band."""
+        now = self._state_now.get(key)
+        if now is not None and now[0] == index:
+            return
         levels = np.arange(len(self._states[key].names), dtype=float)
-        return np.where(levels == float(value[0]), levels, np.nan)
+        start = np.where(levels == index, levels, np.nan)
+        end = start.copy() if now is None else np.where(levels == now[0], levels, start)
+        self._buffer(state_entity(key), time_s, end)
+        self._buffer(state_entity(key), time_s + 1e-9, start)
+        self._state_now[key] = (index, time_s)
+
+    def _end_states(self) -> None:
+        """End every state band at the last tick (its start is already recorded)."""
+        for key, (index, since_s) in self._state_now.items():
+            if self._last_s > since_s + 1e-9:
+                levels = np.arange(len(self._states[key].names), dtype=float)
+                self._buffer(state_entity(key), self._last_s, np.where(levels == index, levels, np.nan))
+        self._state_now.clear()
 
     def _flush_rotating(self, dt: float) -> None:
         """Send the next share of entities so each is sent at least every ``flush_interval_s`` [s]: the cost
@@ -269,6 +291,7 @@ class Recorder:
     def close(self) -> None:
         """Flush, send the final layout (every series, the session's length) and finish the file (writes
         Rerun's footer)."""
+        self._end_states()
         self.flush()
         if self.contents.framing is not None:
             self._send_layout(self.review_content(duration_s=self._last_s))
