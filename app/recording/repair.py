@@ -9,6 +9,11 @@ Only Rerun recordings are touched: a file that does not start with Rerun's strea
 repaired copy holds no data, is refused with an error and left as it was. Without ``-o`` the repaired file
 replaces FILE only after the copy was written and read back; with ``-o OUT`` the session's command log
 (``FILE.commands.jsonl``) is copied next to OUT so ``--driver replay --replay-from OUT`` still finds it.
+
+A live recording holds several review layouts (the first tick's, then the final one at close) and
+``rrd optimize`` reorders their activation at random, so the repaired or compacted file keeps exactly one:
+the layout rebuilt from the content the recording stores (``app.recording.content.LAYOUT_PROPERTY``).
+Recordings without it (made before it existed) keep their layouts as they are.
 """
 
 from __future__ import annotations
@@ -91,6 +96,57 @@ def count_chunks(path: Path) -> int:
         raise RepairError(f"{path} cannot be read back ({type(exc).__name__}: {exc})") from None
 
 
+def stored_layout(path: Path) -> str | None:
+    """The review layout content (JSON) the recording at ``path`` stores, the last one written; None if none."""
+    from rerun.chunk import RrdReader
+
+    from app.recording.content import LAYOUT_PROPERTY
+
+    text = None
+    for chunk in RrdReader(path).stream().filter(content=f"/__properties/{LAYOUT_PROPERTY}"):
+        column = chunk.to_record_batch().column("json")
+        rows = [v for v in column.to_pylist() if v]
+        text = rows[-1][0] if rows else text
+    return text
+
+
+def keep_one_layout(src: Path, dst: Path) -> bool:
+    """Write ``src``'s recording to ``dst`` with only its stored review layout; False (nothing written) if it
+    stores none. The chunks are copied as they are (``src`` is already compacted)."""
+    import rerun as rr
+    from rerun.chunk import RrdReader
+
+    from app.recording.blueprint import review_blueprint
+    from app.recording.content import ReviewContent
+
+    text = stored_layout(src)
+    if text is None:
+        return False
+    reader = RrdReader(src)
+    entry = reader.recordings()[0]
+    rec = rr.RecordingStream(entry.application_id, recording_id=entry.recording_id)
+    rec.save(dst)
+    rec.send_blueprint(review_blueprint(ReviewContent.from_json(text)), make_active=True, make_default=True)
+    rec.send_chunks(reader.stream(store=entry))
+    rec.flush()
+    rec.disconnect()
+    return True
+
+
+def _optimize_one_layout(src: Path, dst: Path, check_data: bool = True) -> None:
+    """:func:`optimize` ``src`` into ``dst``, then keep only its stored layout (module docstring).
+    ``check_data`` refuses a copy with no data chunks first (RepairError)."""
+    optimize(src, dst)
+    if check_data and count_chunks(dst) == 0:
+        raise RepairError(f"{src} holds no recorded data (it ends inside its header); it was left unchanged")
+    single = dst.with_suffix(".layout.rrd")
+    try:
+        if keep_one_layout(dst, single):
+            single.replace(dst)
+    finally:
+        single.unlink(missing_ok=True)
+
+
 def verify(path: Path, timeout_s: float = 600.0) -> tuple[bool, str]:
     """``rerun rrd verify PATH``: (accepted, its message)."""
     out = subprocess.run([rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True,
@@ -111,9 +167,7 @@ def repair(src: Path, dst: Path | None = None, check_data: bool = True) -> Path:
             raise ConfigError(f"{dst} exists; choose another -o path or remove it first")
     out = src.with_suffix(".repairing.rrd") if dst is None else dst
     try:
-        optimize(src, out)
-        if check_data and count_chunks(out) == 0:
-            raise RepairError(f"{src} holds no recorded data (it ends inside its header); it was left unchanged")
+        _optimize_one_layout(src, out, check_data)
     except BaseException:  # failed or interrupted: SRC is untouched, drop the partial copy
         previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
         try:

@@ -179,6 +179,13 @@ class StatusLights:
         self._low, self._high = lower - config.limit_tolerance_rad, upper + config.limit_tolerance_rad
         self._shown = {name: self._light(name) for name in ("interface", "manipulator")}
 
+    def declare(self, sink: TelemetrySink) -> None:
+        """Tell the recording what the light indices mean: named states in their colours."""
+        for name, states, colours in (("interface", INTERFACE_STATES, COLOURS),
+                                      ("manipulator", MANIPULATOR_STATES, MANIPULATOR_COLOURS)):
+            sink.state_series(f"/telemetry/lights/{name}", [f"{s.value} ({colours[s][0]})" for s in states],
+                              [colours[s][1] for s in states])
+
     def inputs(self, time_s: float, health: Health, estop: bool, driver_error: bool, command: OperatorCommand,
                safety: SafetyResult, obs: Observation, events: Sequence[Event],
                valves: np.ndarray | None) -> LightInputs:

@@ -51,6 +51,18 @@ class TelemetrySink(Protocol):
                   quaternion: Sequence[float]) -> None:
         """Log a world body's pose, position [m] (3,), xyzw quaternion (4,); static when ``time_s`` is None."""
 
+    def arm_pose(self, time_s: float, q: np.ndarray, finger_travel_m: float) -> None:
+        """Record the arm at chain angles ``q`` [rad] (n,) and finger travel [m] at ``time_s`` [s] (outside ticks)."""
+        ...
+
+    def static_text(self, path: str, text: str) -> None:
+        """Log a static Markdown document at ``path``."""
+        ...
+
+    def state_series(self, path: str, names: Sequence[str], colours: Sequence[tuple[int, int, int]]) -> None:
+        """Declare the scalar at ``path`` an index into the named, coloured states ``names``."""
+        ...
+
     def layout(self, blueprint: object) -> None:
         """Replace the recording's review layout (a Rerun blueprint)."""
 
@@ -99,6 +111,15 @@ class NullSink:
     def set_rate(self, record_hz: float, loop_hz: float) -> None:
         return None
 
+    def arm_pose(self, time_s: float, q: np.ndarray, finger_travel_m: float) -> None:
+        return None
+
+    def static_text(self, path: str, text: str) -> None:
+        return None
+
+    def state_series(self, path: str, names: Sequence[str], colours: Sequence[tuple[int, int, int]]) -> None:
+        return None
+
     def live_viewer(self, executable: str) -> None:
         return None
 
@@ -143,6 +164,15 @@ class RecordingSink:
 
     def static_shapes(self, path: str, shapes: Sequence[Shape]) -> None:
         self.recorder.static_shapes(path, shapes)
+
+    def arm_pose(self, time_s: float, q: np.ndarray, finger_travel_m: float) -> None:
+        self.recorder.arm_pose(time_s, np.concatenate([q, np.full(self.recorder.n_fingers, finger_travel_m)]))
+
+    def static_text(self, path: str, text: str) -> None:
+        self.recorder.static_text(path, text)
+
+    def state_series(self, path: str, names: Sequence[str], colours: Sequence[tuple[int, int, int]]) -> None:
+        self.recorder.state_series(path, names, colours)
 
     def body_pose(self, path: str, time_s: float | None, position: Sequence[float],
                   quaternion: Sequence[float]) -> None:
