@@ -1,0 +1,243 @@
+"""The operator station: any driver, run unchanged on this machine, steering the simulator over the link.
+
+Start: open the link, read the session description (``info``), estimate the clock offset, build the driver the
+way a session does (a DriverContext from the description), connect it and claim control (unless observing).
+Then, every poll period of the station's clock:
+
+1. drain what arrived: the newest state and feedback, events, camera frames; the driver gets the feedback;
+2. claim control when nobody holds it (a station that wants control retries; ``--observe`` never claims);
+3. poll the driver, with the observation only while this station holds control *and* the server has re-armed
+   (before that, the driver sees no arm, as before the first state: a scripted operator releases the dead-man);
+4. publish its command stamped on the server clock (input time + offset), if this station holds control;
+   publish an e-stop while the driver reports one latched (any station) and the state does not show it yet;
+5. step the clock exchange, print a status line (headless) and sleep to the next period.
+
+It ends when the simulator goes away, after ``duration_s``, on Ctrl-C or SIGTERM, or once its driver has
+finished and the server has taken note. On the way out it releases control and closes the link.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TextIO
+
+from app.core.errors import ConfigError, DriverError
+from app.core.remote.info import SessionDescription
+from app.core.remote.keys import check_name
+from app.remote.clock import ClockSync
+from app.remote.link import StationLink
+from app.remote.view import StationView
+from drivers.base import Driver
+
+FINISH_GRACE_S = 3.0  # [s] a finished driver's station waits this long for the server to end
+
+
+@dataclass(frozen=True)
+class StationSettings:
+    """A station's own settings (the link and the driver are built by the caller).
+
+    Attributes:
+        station: this station's name on the keys. observe: never claim control (an observer can still e-stop).
+        poll_hz: driver poll and command rate [Hz] (None: the server's loop rate).
+        duration_s: end after this long [s] (None: until the simulator ends).
+        info_timeout_s: how long [s] to wait for the simulator at start.
+        status_every_s: headless status line period [s] (0: none).
+    """
+
+    station: str
+    observe: bool = False
+    poll_hz: float | None = None
+    duration_s: float | None = None
+    info_timeout_s: float = 10.0
+    status_every_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_name("station name", self.station)
+        if self.poll_hz is not None and not 1 <= self.poll_hz <= 2000:
+            raise ConfigError(f"station poll rate {self.poll_hz!r} Hz: choose 1 to 2000 Hz")
+        if self.duration_s is not None and not self.duration_s > 0:
+            raise ConfigError(f"station duration {self.duration_s!r} s must be > 0")
+        if not (self.info_timeout_s > 0 and self.status_every_s >= 0):
+            raise ConfigError("station: info_timeout_s must be > 0 and status_every_s >= 0 [s]")
+
+
+class Station:
+    """One operator station (see module docstring). ``make_driver(description)`` builds the local driver."""
+
+    def __init__(self, link: StationLink, settings: StationSettings,
+                 make_driver: Callable[[SessionDescription], Driver], out: TextIO | None = None) -> None:
+        self.link, self.settings, self.make_driver, self.out = link, settings, make_driver, out
+        self.view = StationView()
+        self.driver: Driver | None = None
+        self.info: SessionDescription | None = None
+        self.seq = 0
+        self.end_reason = ""
+        self.requests: list[str] = []  # operator requests: estop, reset, release, claim, quit
+        self._estop_sent_s = -math.inf
+        self._claim_s = -math.inf
+        self._finished_s: float | None = None
+        self._status_s = 0.0
+        self._seen_server = False
+
+    @property
+    def me(self) -> str:
+        return self.settings.station
+
+    @property
+    def holder(self) -> str:
+        """The controlling station as the newest state says ("" nobody or no state yet)."""
+        return self.view.state.holder if self.view.state is not None else ""
+
+    def start(self) -> None:
+        """Open the link, read the session, synchronise the clocks, build and connect the driver, claim control."""
+        self.link.open()
+        self.info = self.link.fetch_info(self.settings.info_timeout_s)
+        self.clock = ClockSync(self.link.z, self.link.keys.clock)
+        self.clock.synchronise()
+        self.driver = self.make_driver(self.info)
+        self.driver.connect()
+        self.period_s = 1.0 / (self.settings.poll_hz or self.info.loop_hz)
+        self.t0 = time.monotonic()
+        self.wants_control = not self.settings.observe
+        if self.wants_control:
+            self._claim(self.t0)
+        self._say(f"station {self.me}: connected to world {self.info.world} ({len(self.info.joint_names)} joints, "
+                  f"cameras {', '.join(self.info.cameras) or 'none'}); clock offset {1e3 * self.clock.offset_s:+.3f} "
+                  f"ms, link round trip {1e3 * self.clock.round_trip_s:.2f} ms; "
+                  f"{'claiming control' if self.wants_control else 'observing'}")
+
+    def _say(self, text: str) -> None:
+        if self.out is not None:
+            print(text, file=self.out, flush=True)
+
+    def _claim(self, now: float) -> None:
+        self._claim_s = now
+        reply = self.link.control(True)
+        if reply is not None and reply.result != "granted":
+            self._say(f"control refused: station {reply.holder} holds it; observing until it is free")
+
+    # -- one period -------------------------------------------------------------------------------------
+    def step(self) -> bool:
+        """One poll period (module docstring, steps 1-5); False when the station should end."""
+        now = time.monotonic()
+        box = self.link.drain()
+        self._seen_server = self._seen_server or self.link.server_up
+        if self._seen_server and not self.link.server_up:
+            self.end_reason = "server_ended"
+            return False
+        for event in box.events:
+            self.view.events.append(event)
+            self._say(f"[{event.time_s:8.2f} s] {event.level} {event.kind}: {event.text}")
+        server_now = self.clock.to_server(now)
+        for name, frame in box.frames.items():
+            self.view.take_frame(name, frame, server_now)
+        if box.state is not None:
+            self.view.take_state(box.state, now)
+        if box.feedback is not None:
+            self.feedback(box.feedback)
+        if not self._requests(now):
+            return False
+        driver, state = self.driver, self.view.state
+        if self.wants_control and state is not None and not state.holder and now - self._claim_s > 0.5:
+            self._claim(now)
+        mine = state is not None and state.holder == self.me
+        obs = state.observation() if mine and state.armed else None
+        cmd = driver.poll(now - self.t0, obs)
+        finished = bool(getattr(driver, "finished", False))
+        if cmd is not None and mine:
+            self.seq += 1
+            stamped = dataclasses.replace(cmd, timestamp_s=self.clock.to_server(self.t0 + cmd.timestamp_s))
+            self.link.send_command(self.seq, stamped, finished)
+            self.view.sent(self.seq, time.monotonic())
+        if getattr(driver, "estopped", False) and not (state is not None and state.estop):
+            self._estop(now)
+        self.clock.step()
+        if finished and self._finished_s is None:
+            self._finished_s = now
+        if self._finished_s is not None and now - self._finished_s > FINISH_GRACE_S:
+            self.end_reason = "driver_finished"
+            return False
+        if self.settings.status_every_s and now - self._status_s >= self.settings.status_every_s:
+            self._status_s = now
+            self._say(self.status_line())
+        return True
+
+    def feedback(self, payload: bytes) -> None:
+        """The loop's feedback arrived: hand it to the driver."""
+
+    def _estop(self, now: float) -> None:
+        if now - self._estop_sent_s >= 0.1:  # repeated until the state shows it latched
+            self._estop_sent_s = now
+            self.link.send_estop(True, self.clock.to_server(now))
+
+    def _requests(self, now: float) -> bool:
+        """Operator requests typed at the station (estop, reset, release, claim, quit); False on quit."""
+        requests, self.requests = self.requests, []
+        for request in requests:
+            if request == "estop":
+                self._estop_sent_s = -math.inf
+                self._estop(now)
+            elif request == "reset":
+                self.link.send_estop(False, self.clock.to_server(now))
+            elif request == "release":
+                self.wants_control = False
+                self.link.control(False)
+            elif request == "claim":
+                self.wants_control = True
+                self._claim(now)
+            elif request == "quit":
+                self.end_reason = "quit"
+                return False
+        return True
+
+    def status_line(self) -> str:
+        """One line: role, lights, limiter, task, latency, cameras."""
+        state, t = self.view.state, time.monotonic() - self.t0
+        if state is None:
+            return f"t {t:6.1f} s  waiting for the first state"
+        role = "in control" if state.holder == self.me else f"observing ({state.holder or 'nobody'} in control)"
+        rt = self.view.percentiles(self.view.round_trip_s)["p50"]
+        video = "  ".join(f"{n} {s.frames} frames {1e3 * s.age_s:.0f} ms old" for n, s in self.view.cameras.items())
+        return (f"t {t:6.1f} s  sim {state.time_s:6.1f} s  {role}  {state.health}: {state.health_message}  "
+                f"dead-man {'HELD' if state.enable else 'released'}{'  E-STOP' if state.estop else ''}  "
+                f"limiter {state.limiter or 'none'}  task {state.phase or '-'} {100 * state.progress:.0f}%  "
+                f"age {1e3 * state.command_age_s:.1f} ms  round trip "
+                f"{'-' if rt is None else f'{1e3 * rt:.1f} ms'}" + (f"  {video}" if video else ""))
+
+    def run(self) -> dict[str, object]:
+        """Start, step until the end (see module docstring), close; returns the summary."""
+        try:
+            self.start()
+            end_at = None if self.settings.duration_s is None else self.t0 + self.settings.duration_s
+            next_s = time.monotonic()
+            while self.step():
+                if end_at is not None and time.monotonic() >= end_at:
+                    self.end_reason = "duration"
+                    break
+                next_s += self.period_s
+                lag = next_s - time.monotonic()
+                if lag > 0:
+                    time.sleep(lag)
+                else:
+                    next_s = time.monotonic()
+        except KeyboardInterrupt:
+            self.end_reason = "interrupted"
+        finally:
+            self.close()
+        return {"station": self.me, "end_reason": self.end_reason, "commands_sent": self.seq,
+                "clock_offset_s": self.clock.offset_s if hasattr(self, "clock") else None, **self.view.summary()}
+
+    def close(self) -> None:
+        """Release control, disconnect the driver, close the link (idempotent)."""
+        try:
+            if self.link.z is not None and self.holder == self.me:
+                self.link.control(False, timeout_s=0.5)
+        except DriverError:
+            pass
+        if self.driver is not None:
+            self.driver.disconnect()
+        self.link.close()
