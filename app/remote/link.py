@@ -1,16 +1,20 @@
 """The station's end of the link: its liveliness token, the server's queryables, its command and e-stop
 publishers, and non-blocking channels of what the server publishes (newest state and feedback, every event,
-the newest frame of each camera). Everything here is Zenoh; the station's loop is :mod:`app.remote.station`."""
+the newest frame of each camera). States and frames are taken from Zenoh's thread with their arrival time, so
+the round trip and the video age are measured to the moment they arrived, not to the station's next period.
+Everything here is Zenoh; the station's loop is :mod:`app.remote.station`."""
 
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import zenoh
 
 from app.core.command import OperatorCommand
 from app.core.errors import DriverError, HmmError
+from app.core.remote.feedback import FeedbackMessage
 from app.core.remote.info import SessionDescription
 from app.core.remote.keys import KeySpace
 from app.core.remote.messages import (
@@ -27,12 +31,14 @@ from drivers.remote.link import LinkSettings, open_session, publisher, query
 
 @dataclass
 class Inbox:
-    """What arrived since the last drain (state: the newest; events: all; frames: the newest per camera)."""
+    """What arrived since the last drain: the newest state and its arrival [s] (station clock), the newest
+    feedback, every event, the newest frame per camera with its arrival [s]."""
 
     state: StateMessage | None = None
-    feedback: bytes | None = None
+    state_arrival_s: float = 0.0
+    feedback: FeedbackMessage | None = None
     events: list[EventMessage] = field(default_factory=list)
-    frames: dict[str, FrameMessage] = field(default_factory=dict)
+    frames: dict[str, tuple[FrameMessage, float]] = field(default_factory=dict)
     malformed: int = 0
 
 
@@ -49,10 +55,14 @@ class StationLink:
         self.z = z
         self._token = z.liveliness().declare_token(k.station(self.station))
         self._server = z.liveliness().declare_subscriber(k.server, zenoh.handlers.FifoChannel(16), history=True)
-        self._state = z.declare_subscriber(k.state, zenoh.handlers.RingChannel(4))
+        self._states: deque[tuple[float, bytes]] = deque(maxlen=4)  # (arrival [s], payload), newest last
+        self._frames: deque[tuple[float, str, bytes]] = deque(maxlen=16)
+        self._state = z.declare_subscriber(k.state, lambda s: self._states.append(
+            (time.monotonic(), s.payload.to_bytes())))
+        self._frame = z.declare_subscriber(k.camera(), lambda s: self._frames.append(
+            (time.monotonic(), str(s.key_expr), s.payload.to_bytes())))
         self._feedback = z.declare_subscriber(k.feedback, zenoh.handlers.RingChannel(4))
         self._events = z.declare_subscriber(k.event, zenoh.handlers.FifoChannel(1024))
-        self._frames = z.declare_subscriber(k.camera(), zenoh.handlers.RingChannel(8))
         self._command = publisher(z, k.command(self.station), "command")
         self._estop = publisher(z, k.estop(self.station), "estop")
         self._estop_seq = 0
@@ -103,21 +113,27 @@ class StationLink:
         box = Inbox()
         while (sample := self._server.try_recv()) is not None:
             self.server_up = sample.kind == zenoh.SampleKind.PUT
-        decoders = ((self._state, StateMessage.decode), (self._events, EventMessage.decode),
-                    (self._frames, FrameMessage.decode), (self._feedback, bytes))
-        for channel, decode in decoders:
+        while self._states:
+            arrived, payload = self._states.popleft()
+            try:
+                box.state, box.state_arrival_s = StateMessage.decode(payload), arrived
+            except HmmError:
+                box.malformed += 1
+        while self._frames:
+            arrived, key, payload = self._frames.popleft()
+            try:
+                box.frames[self.keys.last_chunk(key)] = (FrameMessage.decode(payload), arrived)
+            except HmmError:
+                box.malformed += 1
+        for channel, decode in ((self._events, EventMessage.decode), (self._feedback, FeedbackMessage.decode)):
             while (sample := channel.try_recv()) is not None:
                 try:
                     msg = decode(sample.payload.to_bytes())
                 except HmmError:
                     box.malformed += 1
                     continue
-                if channel is self._state:
-                    box.state = msg
-                elif channel is self._events:
+                if channel is self._events:
                     box.events.append(msg)
-                elif channel is self._frames:
-                    box.frames[self.keys.last_chunk(sample.key_expr)] = msg
                 else:
                     box.feedback = msg
         return box

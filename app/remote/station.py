@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import TextIO
 
 from app.core.errors import ConfigError, DriverError
+from app.core.remote.feedback import FeedbackMessage
 from app.core.remote.info import SessionDescription
 from app.core.remote.keys import check_name
 from app.remote.clock import ClockSync
@@ -132,11 +133,10 @@ class Station:
         for event in box.events:
             self.view.events.append(event)
             self._say(f"[{event.time_s:8.2f} s] {event.level} {event.kind}: {event.text}")
-        server_now = self.clock.to_server(now)
-        for name, frame in box.frames.items():
-            self.view.take_frame(name, frame, server_now)
+        for name, (frame, arrived) in box.frames.items():
+            self.view.take_frame(name, frame, self.clock.to_server(arrived))
         if box.state is not None:
-            self.view.take_state(box.state, now)
+            self.view.take_state(box.state, box.state_arrival_s)
         if box.feedback is not None:
             self.feedback(box.feedback)
         if not self._requests(now):
@@ -147,13 +147,13 @@ class Station:
         mine = state is not None and state.holder == self.me
         obs = state.observation() if mine and state.armed else None
         cmd = driver.poll(now - self.t0, obs)
-        finished = bool(getattr(driver, "finished", False))
+        finished = bool(driver.finished)
         if cmd is not None and mine:
             self.seq += 1
             stamped = dataclasses.replace(cmd, timestamp_s=self.clock.to_server(self.t0 + cmd.timestamp_s))
             self.link.send_command(self.seq, stamped, finished)
             self.view.sent(self.seq, time.monotonic())
-        if getattr(driver, "estopped", False) and not (state is not None and state.estop):
+        if driver.estopped and not (state is not None and state.estop):
             self._estop(now)
         self.clock.step()
         if finished and self._finished_s is None:
@@ -166,8 +166,9 @@ class Station:
             self._say(self.status_line())
         return True
 
-    def feedback(self, payload: bytes) -> None:
-        """The loop's feedback arrived: hand it to the driver."""
+    def feedback(self, message: FeedbackMessage) -> None:
+        """The loop's feedback arrived: hand it to the driver (it must not block)."""
+        self.driver.send_feedback(message.feedback)
 
     def _estop(self, now: float) -> None:
         if now - self._estop_sent_s >= 0.1:  # repeated until the state shows it latched

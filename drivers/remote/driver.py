@@ -13,13 +13,16 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import zenoh
 
 from app.core.command import OperatorCommand, stop_command
 from app.core.errors import ConfigError, HmmError
+from app.core.feedback import Feedback
 from app.core.observation import Observation
+from app.core.remote.feedback import FeedbackMessage
 from app.core.remote.info import SessionDescription
 from app.core.remote.keys import KeySpace
 from app.core.remote.messages import (
@@ -66,7 +69,7 @@ class RemoteDriver(Driver):
         self._z: zenoh.Session | None = None
         self._entities: list = []
         self.control = ControlState()
-        self._notes: list[tuple[str, str, str]] = []  # (kind, text, level) for the session's events
+        self._notes: deque[tuple[str, str, str]] = deque(maxlen=256)  # (kind, text, level): control events
         self._reset_run()
 
     def _reset_run(self) -> None:
@@ -147,7 +150,8 @@ class RemoteDriver(Driver):
 
     def drain_notes(self) -> list[tuple[str, str, str]]:
         """Control events since the last call: (kind, text, level), for the session's event log."""
-        notes, self._notes = self._notes, []
+        notes = list(self._notes)
+        self._notes.clear()
         return notes
 
     def _drain(self) -> None:
@@ -263,6 +267,10 @@ class RemoteDriver(Driver):
     def finished(self) -> bool:
         """The controlling station's driver finished (a scripted or replayed operator is done)."""
         return self._finished
+
+    def send_feedback(self, feedback: Feedback) -> None:
+        """Publish the loop's feedback for the stations (they hand it to their own drivers)."""
+        self.publish("feedback", FeedbackMessage(feedback).encode())
 
     def counters(self) -> dict[str, int]:
         return {**self.counts, **self.control.counts}

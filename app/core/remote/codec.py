@@ -1,15 +1,17 @@
 """Byte-level primitives of the remote protocol: a writer and a strict reader of little-endian fields.
 
-Every message starts with the 4-byte header ``b"HM"``, the protocol version (u8) and the message kind (u8). Then:
+Every message starts with the 4-byte header ``b"HM"``, the protocol version (u8) and the message kind (u8), and
+ends with a u32 CRC-32 (zlib/IEEE 802.3, as ``zlib.crc32``) of every byte before it. Between them:
 ``u8/u16/u32`` unsigned integers, ``f64`` IEEE-754 doubles, ``str`` = u16 byte length + UTF-8, ``vec`` = u8 count
 (0xFF: absent) + that many f64. The reader raises :class:`ProtocolError` on anything else: a short or long payload,
-a wrong header, a non-finite double where finiteness is required, invalid UTF-8.
+a wrong header or checksum, a non-finite double where finiteness is required, invalid UTF-8.
 """
 
 from __future__ import annotations
 
 import math
 import struct
+import zlib
 
 from app.core.errors import HmmError
 
@@ -71,15 +73,20 @@ class Writer:
         return self
 
     def bytes(self) -> bytes:
-        return b"".join(self._parts)
+        body = b"".join(self._parts)
+        return body + _U32.pack(zlib.crc32(body))
 
 
 class Reader:
     """Reads the fields of one message of ``kind``; :meth:`end` checks nothing is left over."""
 
     def __init__(self, data: bytes | bytearray | memoryview, kind: int) -> None:
-        self._data = bytes(data)
-        self._pos = 0
+        data = bytes(data)
+        if len(data) < _HEADER.size + _U32.size:
+            raise ProtocolError(f"message of {len(data)} bytes is shorter than its header and checksum")
+        self._data, self._pos = data[:-_U32.size], 0
+        if zlib.crc32(self._data) != _U32.unpack_from(data, len(data) - _U32.size)[0]:
+            raise ProtocolError("message checksum (CRC-32) does not match: the bytes are damaged")
         magic, version, found = self._take(_HEADER)
         if magic != MAGIC:
             raise ProtocolError(f"not a remote-protocol message (starts {magic!r}, expected {MAGIC!r})")
