@@ -4,7 +4,7 @@
 **Adding a driver.** A driver that needs hardware or a transport registers a *rig factory* in :data:`RIGS`:
 ``factory(ctx) -> DriverRig`` that builds the driver on a real transport (pty, UDP on 127.0.0.1, SDL virtual pad)
 and says how to ask for motion and how to silence the input. Drivers without an entry are built with
-``PLUGIN.create(ctx)`` and checked for lifecycle, timing and abilities only. A registered driver whose module
+``PLUGIN.make(ctx)`` and checked for lifecycle, timing and abilities only. A registered driver whose module
 does not import fails every check.
 """
 
@@ -41,7 +41,7 @@ RigFactory = Callable[[DriverContext], DriverRig]
 
 
 def _plain(ctx: DriverContext, name: str) -> DriverRig:
-    driver = get_driver_plugin(name).create(ctx)
+    driver = get_driver_plugin(name).make(ctx)
     return DriverRig(driver, driver.connect)
 
 
@@ -68,7 +68,7 @@ def _gamepad(ctx: DriverContext) -> DriverRig:
     from tests.sdl_virtual import VirtualPad
 
     pad = VirtualPad().attach()
-    driver = get_driver_plugin("gamepad").create(ctx)
+    driver = get_driver_plugin("gamepad").make(ctx)
 
     def start() -> None:
         pad.set_button("leftshoulder", False)
@@ -107,7 +107,7 @@ def _spacemouse(ctx: DriverContext) -> DriverRig:
     from drivers.spacemouse import SpaceMouseDriver
 
     hid = StreamingHid()
-    config = get_driver_plugin("spacemouse").create(ctx).config
+    config = get_driver_plugin("spacemouse").make(ctx).config
     driver = SpaceMouseDriver(config, opener=lambda: (hid, "SpaceNavigator (replayed HID stream)"))
 
     def start() -> None:
@@ -242,7 +242,7 @@ def test_spacemouse_without_a_device_fails_at_connect_with_a_clear_message(arm) 
 
     if any((d["vendor_id"], d["product_id"]) in PRODUCTS for d in hid.enumerate()):
         pytest.skip("a SpaceMouse is plugged in")
-    driver = PLUGIN.create(arm[0])
+    driver = PLUGIN.make(arm[0])
     with pytest.raises(DriverError, match=r"no 3Dconnexion SpaceMouse found.*plug it in"):
         driver.connect()
 

@@ -73,7 +73,8 @@ def test_every_state_event_pair_is_in_the_tables() -> None:
 
 def test_lights_follow_deadman_estop_fault_and_valves_in_a_session() -> None:
     panel = Panel()
-    with Session(SessionConfig(duration_s=None), driver=panel, lights=LightsConfig(fault_hold_s=0.05)) as session:
+    cfg = SessionConfig(actuators="ideal", duration_s=None)
+    with Session(cfg, driver=panel, lights=LightsConfig(fault_hold_s=0.05)) as session:
         lights = session.lights
 
         def run(ticks: int = 3) -> tuple[Light, Light]:
@@ -134,7 +135,7 @@ def test_manipulator_error_latches_until_the_valves_rest(start: Light, inputs: L
 
 def test_joint_state_outside_its_limits_is_an_error() -> None:
     exact = LightsConfig(limit_tolerance_rad=0.0)
-    with Session(SessionConfig(duration_s=None), driver=Panel(), lights=exact) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=None), driver=Panel(), lights=exact) as session:
         lights = session.lights
         q = session.robot.home.copy()
         q[3] = session.robot.upper[3]  # at the elbow's limit: fine
@@ -151,7 +152,7 @@ def test_lights_are_recorded_with_state_name_and_colour(tmp_path) -> None:
 
     panel = Panel()
     rrd = tmp_path / "lights.rrd"
-    with Session(SessionConfig(duration_s=None, record_path=rrd), driver=panel) as session:
+    with Session(SessionConfig(actuators="ideal", duration_s=None, record_path=rrd), driver=panel) as session:
         for deadman in (False, True, False):
             panel.deadman = deadman
             for _ in range(20):
@@ -179,7 +180,7 @@ def test_console_shows_both_lights_and_the_camera_view() -> None:
     panel = Panel()
     cams = CameraHook(CameraSettings(("head",), render_in="loop"), renderer_factory=lambda: LoopRenderer("tiny"))
     console = ConsoleHook(cams, refresh_hz=1000.0)
-    cfg = SessionConfig(duration_s=None, headless=False)
+    cfg = SessionConfig(actuators="ideal", duration_s=None, headless=False)
     with Session(cfg, driver=panel, hooks=[cams, console]) as session:
         lights = session.lights
         panel.deadman = True

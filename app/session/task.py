@@ -18,7 +18,6 @@ headless run itself once ``success`` turns True.
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -86,10 +85,6 @@ class TaskMonitor:
         self.status = TaskStatus()
         self.success = False
         self.grasp: GraspManager | None = None
-
-    @classmethod
-    def from_args(cls, world: World, args: argparse.Namespace | None) -> TaskMonitor:
-        return cls(world, GraspConfig.from_args(args))
 
     def start(self, sim: Sim, sink: TelemetrySink, event: EventSink) -> TaskTick:
         """Bind to the built world (after ``reset``); returns the status before the first tick."""
