@@ -14,6 +14,7 @@ DRIVER_MODULES: dict[str, str] = {
     "master_arm": "drivers.master_arm",
     "phone": "drivers.phone",
     "replay": "drivers.replay",
+    "remote": "drivers.remote",
 }
 DRIVERS: Registry[DriverPlugin] = Registry("driver", {name: f"{module}:PLUGIN" for name, module in
                                                       DRIVER_MODULES.items()}, config_attr="config_class")

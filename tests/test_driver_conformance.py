@@ -169,6 +169,22 @@ def _replay(ctx: DriverContext) -> DriverRig:
     return DriverRig(driver, driver.connect)
 
 
+def _remote(ctx: DriverContext) -> DriverRig:
+    from drivers.remote.config import RemoteConfig
+    from drivers.remote.driver import RemoteDriver
+    from tests.remote_rigs import StreamingStation, free_endpoint, session_id
+
+    endpoint, sid = free_endpoint(), session_id()
+    driver = RemoteDriver(RemoteConfig(session_id=sid, listen=endpoint))
+    station = StreamingStation(sid, endpoint)
+
+    def connect() -> None:
+        driver.connect()
+        station.open()
+
+    return DriverRig(driver, connect, station.start, station.stop, station.close)
+
+
 # The hook: one rig factory per driver that needs hardware or a transport (or a way to ask for motion).
 RIGS: dict[str, RigFactory] = {
     "scripted": _scripted,
@@ -178,6 +194,7 @@ RIGS: dict[str, RigFactory] = {
     "master_arm": _master_arm,
     "phone": _phone,
     "replay": _replay,
+    "remote": _remote,
 }
 
 

@@ -16,7 +16,7 @@ PACKAGES = ("app", "drivers", "worlds")
 # lowest first; a module may import its own layer and every lower one
 LAYERS = {
     "app.core": 0, "app.robot": 1, "app.control": 2, "app.actuation": 2, "drivers": 3, "worlds": 3,
-    "app.recording": 4, "app.session": 5, "app.operator": 6, "app.tools": 7, "app.cli": 8,
+    "app.recording": 4, "app.session": 5, "app.operator": 6, "app.remote": 7, "app.tools": 8, "app.cli": 9,
 }
 PLUGIN_ALLOWED = ("app.core", "app.robot")
 
@@ -133,4 +133,4 @@ def test_no_import_circles() -> None:
 def test_the_checker_sees_a_violation() -> None:
     """The graph is real: the loop imports the resolvers, and the CLI sits above everything."""
     assert "app.control.resolvers" in GRAPH["app.session.loop"]
-    assert layer_of("app.cli.main") == ("app.cli", 8)
+    assert layer_of("app.cli.main") == ("app.cli", 9)

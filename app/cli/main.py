@@ -11,11 +11,16 @@ import shlex
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from app.cli.parser import parse_config
 from app.core.config import SessionConfig
 from app.core.errors import DisplayError, HmmError
 from app.core.registry import Registry
+
+if TYPE_CHECKING:
+    from app.session.hooks import SessionHook
+    from drivers.base import Driver
 
 
 def _bench(argv: list[str]) -> int:
@@ -44,6 +49,8 @@ SUBCOMMANDS.register("report", "app.tools.report:main")
 SUBCOMMANDS.register("repair", "app.recording.repair:main")
 SUBCOMMANDS.register("review", "app.operator.review:main")
 SUBCOMMANDS.register("sweep", "app.tools.sweep.main:main")
+SUBCOMMANDS.register("serve", "app.cli.remote:serve")
+SUBCOMMANDS.register("station", "app.cli.remote:station")
 
 
 def has_display() -> bool:
@@ -86,8 +93,9 @@ def check_session_outputs(cfg: SessionConfig) -> None:
                   overwrite=cfg.recording.overwrite, existing_refused=("--record", "--commands-out"))
 
 
-def run_session(cfg: SessionConfig) -> dict:
-    """Run one session, write its metrics file, print a summary."""
+def run_session(cfg: SessionConfig, driver: Driver | None = None, hooks: list[SessionHook] | None = None) -> dict:
+    """Run one session, write its metrics file, print a summary. ``driver`` replaces the one ``cfg`` names and
+    ``hooks`` those :func:`~app.operator.hooks.build_hooks` assembles (``serve`` passes both)."""
     from app.operator.hooks import build_hooks, finish_recording, stop_hook
     from app.recording.outputs import OutputLock, write_json_atomic
     from app.session import stop as shutdown
@@ -96,10 +104,10 @@ def run_session(cfg: SessionConfig) -> dict:
     check_session_outputs(cfg)
     lock = OutputLock(cfg.record_path) if cfg.record_path is not None else None  # one session per recording
     try:
-        hooks = build_hooks(cfg)
+        hooks = build_hooks(cfg) if hooks is None else hooks
         previous = shutdown.install(stop_hook(hooks))  # SIGINT/SIGTERM end the session after the current tick
         try:
-            with Session(cfg, hooks=hooks) as session:
+            with Session(cfg, driver=driver, hooks=hooks) as session:
                 metrics = session.run()
             if cfg.metrics_path is not None:  # written before compacting, so a signal there still leaves metrics
                 write_json_atomic(cfg.metrics_path, metrics)

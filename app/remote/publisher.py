@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import math
 
+from app.core.remote.info import SessionDescription
 from app.core.remote.messages import EventMessage, FrameMessage
 from app.core.remote.state import HEALTH, StateMessage
 from app.operator.cameras.hook import CameraHook
-from app.session.context import TickContext
+from app.session.context import SessionInfo, TickContext
 from app.session.hooks import SessionHook
 from drivers.remote.driver import RemoteDriver
 
@@ -32,6 +33,12 @@ class ServeHook(SessionHook):
         self.events = 0
         self.frames: dict[str, int] = {}
         self._shown: dict[str, float] = {}  # camera -> capture time [s] of the frame published last
+
+    def on_start(self, info: SessionInfo) -> None:
+        names = self.cameras.settings.names if self.cameras is not None else ()
+        self.driver.describe(SessionDescription(
+            info.world_name, info.cfg.loop_hz, info.stale_after_s, info.joint_names, tuple(info.lower.tolist()),
+            tuple(info.upper.tolist()), tuple(info.home.tolist()), tuple(names), info.plan))
 
     def after_tick(self, ctx: TickContext) -> None:
         d = self.driver

@@ -22,54 +22,82 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TextIO
 
-from app.core.errors import ConfigError, DriverError
+from app.core.config import InjectionConfig
+from app.core.errors import DriverError
 from app.core.remote.feedback import FeedbackMessage
 from app.core.remote.info import SessionDescription
 from app.core.remote.keys import check_name
+from app.core.settings import Settings, setting
 from app.remote.clock import ClockSync
 from app.remote.link import StationLink
 from app.remote.view import StationView
 from drivers.base import Driver
+from drivers.remote.config import DEFAULT_ENDPOINT, endpoints
+from drivers.remote.link import LinkSettings
 
 FINISH_GRACE_S = 3.0  # [s] a finished driver's station waits this long for the server to end
 
 
 @dataclass(frozen=True)
-class StationSettings:
-    """A station's own settings (the link and the driver are built by the caller).
+class StationConfig(Settings):
+    """A station's settings (``python main.py station``); the driver's own come from its plugin."""
 
-    Attributes:
-        station: this station's name on the keys. observe: never claim control (an observer can still e-stop).
-        poll_hz: driver poll and command rate [Hz] (None: the server's loop rate).
-        duration_s: end after this long [s] (None: until the simulator ends).
-        info_timeout_s: how long [s] to wait for the simulator at start.
-        status_every_s: headless status line period [s] (0: none).
-    """
-
-    station: str
-    observe: bool = False
-    poll_hz: float | None = None
-    duration_s: float | None = None
-    info_timeout_s: float = 10.0
-    status_every_s: float = 1.0
+    TITLE = "station"
+    connect: str = setting(DEFAULT_ENDPOINT, "--connect", "Zenoh endpoints of the simulator (or a zenohd router), "
+                           "comma-separated", metavar="ENDPOINTS")
+    listen: str = setting("", "--listen", "Zenoh endpoints this station listens on, comma-separated (default "
+                          "none)", metavar="ENDPOINTS")
+    session_id: str = setting("default", "--remote-session", "the served session's id (keys under hmm/ID/)",
+                              metavar="ID")
+    lease_s: float = setting(1.0, "--remote-lease", "the link is declared lost after this long silent", unit="s",
+                             ge=0.1, le=60)
+    station: str = setting("", "--station-name", "this station's name on the keys (default: station-<random>)",
+                           metavar="NAME")
+    observe: bool = setting(False, "--observe", "never claim control (an observer sees everything and can e-stop)")
+    headless: bool = setting(False, "--headless", "no console window: print a status line instead")
+    poll_hz: float | None = setting(None, "--poll-hz", "driver poll and command rate (default: the server's loop "
+                                    "rate)", unit="Hz", ge=1, le=2000)
+    duration_s: float | None = setting(None, "--duration", "end after this long (default: when the simulator "
+                                       "ends)", unit="s", gt=0, le=1e7)
+    wait_s: float = setting(10.0, "--wait", "how long to wait for the simulator at start", unit="s", gt=0,
+                            le=3600)
+    status_every_s: float = setting(1.0, "--status-every", "headless status line period (0: none)", unit="s",
+                                    ge=0, le=3600)
+    cameras: str = setting("all", "--cameras", "served cameras to show: all, none, or names joined by '+'",
+                           metavar="NAMES")
+    console_hz: float = setting(15.0, "--console-hz", "console redraw rate", unit="Hz", gt=0, le=240)
+    summary_out: Path | None = setting(None, "--summary-out", "write the station's summary (latency, frames) "
+                                       "as JSON", metavar="FILE")
+    seed: int = setting(0, "--seed", "RNG seed of --inject-loss/jitter", ge=0, le=2**32 - 1)
+    injection: InjectionConfig = field(default_factory=InjectionConfig)
 
     def __post_init__(self) -> None:
-        check_name("station name", self.station)
-        if self.poll_hz is not None and not 1 <= self.poll_hz <= 2000:
-            raise ConfigError(f"station poll rate {self.poll_hz!r} Hz: choose 1 to 2000 Hz")
-        if self.duration_s is not None and not self.duration_s > 0:
-            raise ConfigError(f"station duration {self.duration_s!r} s must be > 0")
-        if not (self.info_timeout_s > 0 and self.status_every_s >= 0):
-            raise ConfigError("station: info_timeout_s must be > 0 and status_every_s >= 0 [s]")
+        super().__post_init__()
+        check_name("--remote-session", self.session_id)
+        check_name("--station-name", self.station)
+        self.link  # noqa: B018 - validates the endpoints
+        if self.cameras not in ("all", "none"):
+            for name in self.cameras.split("+"):
+                check_name("--cameras", name)
+
+    @property
+    def link(self) -> LinkSettings:
+        """The Zenoh link these settings describe."""
+        return LinkSettings(endpoints(self.listen), endpoints(self.connect), self.lease_s)
+
+    def shows(self, camera: str) -> bool:
+        """True when ``camera`` is among the ``--cameras`` to show."""
+        return self.cameras == "all" or (self.cameras != "none" and camera in self.cameras.split("+"))
 
 
 class Station:
     """One operator station (see module docstring). ``make_driver(description)`` builds the local driver."""
 
-    def __init__(self, link: StationLink, settings: StationSettings,
+    def __init__(self, link: StationLink, settings: StationConfig,
                  make_driver: Callable[[SessionDescription], Driver], out: TextIO | None = None) -> None:
         self.link, self.settings, self.make_driver, self.out = link, settings, make_driver, out
         self.view = StationView()
@@ -96,9 +124,9 @@ class Station:
     def start(self) -> None:
         """Open the link, read the session, synchronise the clocks, build and connect the driver, claim control."""
         self.link.open()
-        self.info = self.link.fetch_info(self.settings.info_timeout_s)
+        self.info = self.link.fetch_info(self.settings.wait_s)
         self.clock = ClockSync(self.link.z, self.link.keys.clock)
-        self.clock.synchronise()
+        self.clock.synchronise(timeout_s=self.settings.wait_s)
         self.driver = self.make_driver(self.info)
         self.driver.connect()
         self.period_s = 1.0 / (self.settings.poll_hz or self.info.loop_hz)
@@ -134,7 +162,8 @@ class Station:
             self.view.events.append(event)
             self._say(f"[{event.time_s:8.2f} s] {event.level} {event.kind}: {event.text}")
         for name, (frame, arrived) in box.frames.items():
-            self.view.take_frame(name, frame, self.clock.to_server(arrived))
+            if self.settings.shows(name):
+                self.view.take_frame(name, frame, self.clock.to_server(arrived))
         if box.state is not None:
             self.view.take_state(box.state, box.state_arrival_s)
         if box.feedback is not None:

@@ -17,7 +17,7 @@ from app.control.safety import SafetyResult
 from app.core.command import OperatorCommand
 from app.core.config import SessionConfig
 from app.core.feedback import Feedback
-from app.core.observation import Observation
+from app.core.observation import Observation, Waypoint
 from app.robot.physics import Sim
 from app.robot.robot_model import Pose
 from app.session.telemetry import TelemetrySink
@@ -86,6 +86,7 @@ class SessionInfo:
         observation: the state before the first tick; time_s: the loop time [s] then.
         sim: the physics world, read-only for hooks (cameras mirror its bodies; only the loop steps it).
         sink: where to log; console: the driver's console abilities.
+        plan: the world's waypoint plan (what the scripted operator follows; a remote station is sent it).
     """
 
     cfg: SessionConfig
@@ -103,6 +104,7 @@ class SessionInfo:
     sim: Sim
     sink: TelemetrySink
     console: ConsoleAccess = ConsoleAccess()
+    plan: tuple[Waypoint, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)

@@ -121,7 +121,8 @@ class Session:
         self._connected = True
         info = SessionInfo(cfg, tuple(robot.joint_names), robot.lower, robot.upper, robot.home, self.home_pose,
                            self.driver.name, self.driver.stale_after_s, self.world.name, self.world.camera_target(),
-                           self.observation, self.time_s, self.sim, self.sink, self._console_access())
+                           self.observation, self.time_s, self.sim, self.sink, self._console_access(),
+                           tuple(self.plan))
         for hook in self.hooks:
             hook.on_start(info)
             self._started.append(hook)

@@ -14,12 +14,12 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from collections.abc import Callable
 
 import zenoh
 
 from app.core.command import OperatorCommand, stop_command
-from app.core.errors import ConfigError, HmmError
+from app.core.errors import HmmError
 from app.core.feedback import Feedback
 from app.core.observation import Observation
 from app.core.remote.feedback import FeedbackMessage
@@ -34,24 +34,9 @@ from app.core.remote.messages import (
     EstopMessage,
 )
 from drivers.base import Driver, Health, HealthState
+from drivers.remote.config import RemoteConfig
 from drivers.remote.control import ControlState
-from drivers.remote.link import LinkSettings, open_session, publisher
-
-DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
-
-
-@dataclass(frozen=True)
-class RemoteSettings:
-    """The server side of a remote session: its key space, its link and the command watchdog [s]."""
-
-    session_id: str = "default"
-    link: LinkSettings = field(default_factory=lambda: LinkSettings(listen=(DEFAULT_LISTEN,)))
-    watchdog_s: float = 0.1
-
-    def __post_init__(self) -> None:
-        KeySpace(self.session_id)
-        if not 0.01 <= self.watchdog_s <= 1.0:
-            raise ConfigError(f"remote watchdog {self.watchdog_s!r} s: choose 0.01 to 1 s (default 0.1)")
+from drivers.remote.link import open_session, publisher
 
 
 class RemoteDriver(Driver):
@@ -59,9 +44,9 @@ class RemoteDriver(Driver):
 
     name = "remote"
 
-    def __init__(self, settings: RemoteSettings | None = None, description: SessionDescription | None = None,
-                 clock=time.monotonic) -> None:
-        self.settings = settings or RemoteSettings()
+    def __init__(self, settings: RemoteConfig | None = None, description: SessionDescription | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.settings = settings or RemoteConfig()
         self.keys = KeySpace(self.settings.session_id)
         self.stale_after_s = self.settings.watchdog_s
         self.clock = clock  # the server clock [s]
