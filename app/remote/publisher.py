@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 from app.core.remote.info import SessionDescription
-from app.core.remote.messages import EventMessage, FrameMessage
+from app.core.remote.messages import END_EVENT, EventMessage, FrameMessage
 from app.core.remote.state import HEALTH, StateMessage
 from app.operator.cameras.hook import CameraHook
 from app.session.context import SessionInfo, TickContext
@@ -32,7 +32,9 @@ class ServeHook(SessionHook):
         self.states = 0
         self.events = 0
         self.frames: dict[str, int] = {}
-        self._shown: dict[str, float] = {}  # camera -> capture time [s] of the frame published last
+        self.control_events: list[dict[str, object]] = []  # the remote driver's, for the metrics
+        self._shown: dict[str, float] = {}
+        self._time_s = 0.0  # camera -> capture time [s] of the frame published last
 
     def on_start(self, info: SessionInfo) -> None:
         names = self.cameras.settings.names if self.cameras is not None else ()
@@ -41,9 +43,10 @@ class ServeHook(SessionHook):
             tuple(info.upper.tolist()), tuple(info.home.tolist()), tuple(names), info.plan))
 
     def after_tick(self, ctx: TickContext) -> None:
-        d = self.driver
+        d, self._time_s = self.driver, ctx.time_s
         for kind, text, level in d.drain_notes():
             ctx.sink.event(ctx.time_s, kind, text, level)
+            self.control_events.append({"time_s": round(ctx.time_s, 6), "kind": kind, "text": text})
             d.publish("event", EventMessage(ctx.time_s, kind, text, level).encode())
             self.events += 1
         for event in ctx.events:
@@ -70,6 +73,10 @@ class ServeHook(SessionHook):
                     d.publish_frame(name, FrameMessage(t, now - (ctx.time_s - t), jpeg).encode())
                     self.frames[name] = self.frames.get(name, 0) + 1
 
+    def on_close(self) -> None:
+        self.driver.publish("event", EventMessage(self._time_s, END_EVENT, "the served session ended").encode())
+
     def metrics(self) -> dict[str, object]:
         return {"remote": {"states_published": self.states, "events_published": self.events,
-                           "frames_published": dict(self.frames), "holder_at_end": self.driver.control.holder}}
+                           "frames_published": dict(self.frames), "holder_at_end": self.driver.control.holder,
+                           "control_events": self.control_events[-200:]}}

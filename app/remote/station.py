@@ -12,8 +12,9 @@ Then, every poll period of the station's clock:
    publish an e-stop while the driver reports one latched (any station) and the state does not show it yet;
 5. step the clock exchange, print a status line (headless) and sleep to the next period.
 
-It ends when the simulator goes away, after ``duration_s``, on Ctrl-C or SIGTERM, or once its driver has
-finished and the server has taken note. On the way out it releases control and closes the link.
+It ends when the simulator says it ends (its ``session_end`` event) or has been gone for 2 s, after
+``duration_s``, on Ctrl-C or SIGTERM, on ``quit``, or once its driver has finished and the server has taken note.
+On the way out it releases control and closes the link.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from app.core.errors import DriverError
 from app.core.remote.feedback import FeedbackMessage
 from app.core.remote.info import SessionDescription
 from app.core.remote.keys import check_name
+from app.core.remote.messages import END_EVENT
 from app.core.settings import Settings, setting
 from app.remote.clock import ClockSync
 from app.remote.link import StationLink
@@ -40,6 +42,7 @@ from drivers.remote.config import DEFAULT_ENDPOINT, endpoints
 from drivers.remote.link import LinkSettings
 
 FINISH_GRACE_S = 3.0  # [s] a finished driver's station waits this long for the server to end
+SERVER_GONE_S = 2.0  # [s] a server whose token went without its end event may come back this long
 
 
 @dataclass(frozen=True)
@@ -53,7 +56,7 @@ class StationConfig(Settings):
                           "none)", metavar="ENDPOINTS")
     session_id: str = setting("default", "--remote-session", "the served session's id (keys under hmm/ID/)",
                               metavar="ID")
-    lease_s: float = setting(1.0, "--remote-lease", "the link is declared lost after this long silent", unit="s",
+    lease_s: float = setting(3.0, "--remote-lease", "the link is declared lost after this long silent", unit="s",
                              ge=0.1, le=60)
     station: str = setting("", "--station-name", "this station's name on the keys (default: station-<random>)",
                            metavar="NAME")
@@ -111,6 +114,7 @@ class Station:
         self._finished_s: float | None = None
         self._status_s = 0.0
         self._seen_server = False
+        self._server_gone_s: float | None = None  # station clock [s] when the server's token went
 
     @property
     def me(self) -> str:
@@ -154,13 +158,19 @@ class Station:
         """One poll period (module docstring, steps 1-5); False when the station should end."""
         now = time.monotonic()
         box = self.link.drain()
-        self._seen_server = self._seen_server or self.link.server_up
-        if self._seen_server and not self.link.server_up:
-            self.end_reason = "server_ended"
+        if self.link.server_up:
+            self._seen_server, self._server_gone_s = True, None
+        elif self._seen_server and self._server_gone_s is None:
+            self._server_gone_s = now
+        if self._server_gone_s is not None and now - self._server_gone_s > SERVER_GONE_S:
+            self.end_reason = "server_lost"  # gone without saying so: killed, or the link is down
             return False
         for event in box.events:
             self.view.events.append(event)
             self._say(f"[{event.time_s:8.2f} s] {event.level} {event.kind}: {event.text}")
+            if event.kind == END_EVENT:
+                self.end_reason = "server_ended"
+                return False
         for name, (frame, arrived) in box.frames.items():
             if self.settings.shows(name):
                 self.view.take_frame(name, frame, self.clock.to_server(arrived))

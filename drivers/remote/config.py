@@ -30,7 +30,7 @@ class RemoteConfig(Settings):
                            "router, or a peer)", metavar="ENDPOINTS")
     watchdog_s: float = setting(0.1, "--remote-watchdog", "no motion when the controlling station's newest "
                                 "command is older than this (end to end)", unit="s", ge=0.01, le=1.0)
-    lease_s: float = setting(1.0, "--remote-lease", "a station whose link goes silent is lost after this long",
+    lease_s: float = setting(3.0, "--remote-lease", "a station whose link goes silent is lost after this long",
                              unit="s", ge=0.1, le=60)
 
     def __post_init__(self) -> None:

@@ -37,7 +37,7 @@ class LinkSettings:
 
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
-    lease_s: float = 1.0
+    lease_s: float = 3.0
 
     def __post_init__(self) -> None:
         for endpoint in self.listen + self.connect:

@@ -10,7 +10,7 @@ offset it estimated through the ``clock`` queryable (:class:`ClockRequest` / :cl
 - ``ControlRequest`` (kind 3): u8 action (1 claim, 0 release), str station. ``ControlReply`` (kind 4): u8 result,
   str holder (the controlling station after the request, "" none).
 - ``ClockRequest`` (kind 5): f64 station time. ``ClockReply`` (kind 6): f64 station time echoed, f64 server clock.
-- ``EventMessage`` (kind 9): f64 loop time, u8 level, str kind, str text.
+- ``EventMessage`` (kind 9): f64 loop time, u8 level, str kind, str text; kind ``session_end`` is the last.
 - ``FrameMessage`` (kind 10): f64 capture loop time, f64 capture time (server clock), the JPEG bytes to the end.
 """
 
@@ -27,6 +27,7 @@ FRAMES = ("base", "tool")
 GRIPPERS = ("open", "close", "hold")
 LEVELS = ("info", "warn", "error")
 CONTROL_RESULTS = ("granted", "refused", "released", "not_holder")
+END_EVENT = "session_end"  # the kind of the last event a serving session publishes before it closes
 
 
 @dataclass(frozen=True)
