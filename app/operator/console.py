@@ -14,28 +14,22 @@ pygame event queue itself (the keyboard driver) declares none, and then the cons
 
 The window redraws at ``refresh_hz`` (not every tick) so it costs the loop little; closing it ends the
 session cleanly (``request_stop``). Headless sessions build no console: the same state is in the recording.
+The window itself is :mod:`app.operator.console_window` (a remote station draws the same one).
 """
 
 from __future__ import annotations
 
-import os
-
-import cv2
-import numpy as np
-
 from app.core.errors import ConfigError
-from app.core.feedback import LightState
 from app.operator.cameras.hook import CameraHook
+from app.operator.console_window import TILE, CameraTile, ConsoleView, ConsoleWindow
 from app.session.context import SessionInfo, TickContext
 from app.session.hooks import SessionHook
 
-BG, FG, DIM, WARN = (22, 24, 30), (230, 230, 230), (90, 95, 105), (230, 60, 50)
-TILE = (320, 240)  # [px] camera tile size on screen
-DRIVER_STRIP_H = 120  # [px] height of the strip a driver may draw into
+__all__ = ["TILE", "ConsoleHook"]
 
 
 class ConsoleHook(SessionHook):
-    """The pygame console (see module docstring).
+    """The pygame console of a local session (see module docstring).
 
     Args:
         cameras: the session's camera hook (None: no camera views).
@@ -50,135 +44,46 @@ class ConsoleHook(SessionHook):
                               f"{warn_fraction}")
         self.cameras = cameras
         self.every_s, self.warn_fraction = 1.0 / refresh_hz, warn_fraction
-        self.redraws = 0
-        self.held: frozenset[str] = frozenset()  # console keys held now
-        self._pg = None
+        self.window: ConsoleWindow | None = None
 
     def on_start(self, info: SessionInfo) -> None:
-        if os.environ.get("SDL_VIDEODRIVER") != "dummy" and not (os.environ.get("DISPLAY")
-                                                                  or os.environ.get("WAYLAND_DISPLAY")):
-            raise ConfigError("the operator console needs a display; run with --headless (no console) or --no-console")
-        import pygame
+        names = tuple(self.cameras.settings.names) if self.cameras is not None else ()
+        c = info.console
+        self.window = ConsoleWindow(names, info.joint_names, info.lower, info.upper, c.keys, c.on_keys,
+                                    c.attach_surface, self.warn_fraction)
+        self._last_draw_s = -float("inf")
 
-        pygame.display.init()
-        pygame.font.init()
-        self._pg = pygame
-        n_cams = len(self.cameras.settings.names) if self.cameras is not None else 0
-        width = max(960, TILE[0] * n_cams)
-        self._cam_h = TILE[1] if n_cams else 0
-        self._status_y = self._cam_h + 10
-        height = self._status_y + 300 + DRIVER_STRIP_H
-        self.screen = pygame.display.set_mode((width, height))
-        pygame.display.set_caption("hmm teleop: operator console")
-        self.font = pygame.font.Font(None, 22)
-        self._tiles: dict[str, tuple[float, object]] = {}
-        self._glyphs: dict[tuple[str, tuple[int, int, int]], object] = {}
-        self._last_draw_s = -np.inf
-        self.joint_names, self.lower, self.upper = info.joint_names, info.lower, info.upper
-        console = info.console
-        if console.attach_surface is not None:
-            console.attach_surface(self.screen.subsurface((0, height - DRIVER_STRIP_H, width, DRIVER_STRIP_H)))
-        self._keys, self._on_keys = frozenset(console.keys), console.on_keys
-        self._tick: TickContext | None = None
+    @property
+    def screen(self) -> object:
+        return self.window.screen
+
+    @property
+    def _status_y(self) -> int:
+        return self.window.status_y
+
+    @property
+    def redraws(self) -> int:
+        return self.window.redraws if self.window is not None else 0
 
     def after_tick(self, ctx: TickContext) -> None:
-        pg = self._pg
-        for _ in pg.event.get(pg.QUIT):  # only QUIT (and key events a driver asked for): the rest stay queued
+        if self.window.pump():
             ctx.request_stop("console window closed")
-        if self._keys:
-            self._read_keys()
-            self._on_keys(self.held)
-        self._tick = ctx
         if ctx.time_s - self._last_draw_s >= self.every_s - 1e-9:
             self._last_draw_s = ctx.time_s
             self.draw(ctx)
 
-    def _read_keys(self) -> None:
-        """Update ``held`` from the key and focus events since the last tick."""
-        pg, held = self._pg, set(self.held)
-        for event in pg.event.get((pg.KEYDOWN, pg.KEYUP, pg.WINDOWFOCUSLOST)):
-            if event.type == pg.WINDOWFOCUSLOST:
-                held.clear()  # the key-up events go to another window: nothing counts as held any more
-                continue
-            name = pg.key.name(event.key)
-            if name in self._keys:
-                (held.add if event.type == pg.KEYDOWN else held.discard)(name)
-        self.held = frozenset(held)
-
-    # -- drawing ------------------------------------------------------------------------------------------
-    def _text(self, text: str, pos: tuple[int, int], colour: tuple[int, int, int] = FG) -> None:
-        key = (text, colour)
-        surf = self._glyphs.get(key)
-        if surf is None:  # most labels repeat from one redraw to the next: render each once
-            if len(self._glyphs) > 512:
-                self._glyphs.clear()
-            surf = self._glyphs[key] = self.font.render(text, True, colour)
-        self.screen.blit(surf, pos)
-
-    def _camera_tiles(self) -> None:
-        pg = self._pg
-        for i, name in enumerate(self.cameras.settings.names if self.cameras is not None else ()):
-            rect = pg.Rect(i * TILE[0], 0, *TILE)
-            shown = self.cameras.latest.get(name)
-            if shown is None:
-                pg.draw.rect(self.screen, (0, 0, 0), rect)
-                self._text(f"{name}: waiting for the first frame", (rect.x + 8, rect.y + 8), DIM)
-                continue
-            jpeg, t = shown
-            cached = self._tiles.get(name)
-            if cached is None or cached[0] != t:  # decode only frames not drawn yet
-                bgr = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)  # (H, W, 3) uint8
-                surf = pg.image.frombuffer(bgr.tobytes(), (bgr.shape[1], bgr.shape[0]), "BGR")
-                cached = (t, pg.transform.smoothscale(surf, TILE) if surf.get_size() != TILE else surf)
-                self._tiles[name] = cached
-            self.screen.blit(cached[1], rect)
-            self._text(f"{name}  {1e3 * (self._tick.time_s - t):.0f} ms old", (rect.x + 6, rect.y + 4))
-
-    def _light(self, light: LightState, label: str, x: int, y: int) -> None:
-        self._pg.draw.circle(self.screen, light.rgb, (x + 16, y + 16), 14)
-        self._text(f"{label}: {light.state} ({light.colour})", (x + 40, y + 2))
-        if light.reason:
-            self._text(light.reason[:60], (x + 40, y + 20), DIM)
-
-    def _joint_bars(self, x: int, y: int) -> None:
-        pg = self._pg
-        q = self._tick.observation.q
-        frac = (q - self.lower) / (self.upper - self.lower)  # (n,) position within the range
-        for i, name in enumerate(self.joint_names):
-            row = y + 18 * i
-            near = min(frac[i], 1 - frac[i]) < self.warn_fraction
-            self._text(name[:14], (x, row), WARN if near else FG)
-            pg.draw.rect(self.screen, DIM, (x + 120, row + 3, 200, 10), 1)
-            pos = int(np.clip(frac[i], 0, 1) * 196)
-            pg.draw.rect(self.screen, WARN if near else (80, 200, 120), (x + 120 + pos, row + 1, 4, 14))
-
     def draw(self, tick: TickContext) -> None:
         """Redraw the whole console for ``tick``."""
-        pg, cmd = self._pg, tick.command
-        self.screen.fill(BG, (0, 0, self.screen.get_width(), self.screen.get_height() - DRIVER_STRIP_H))
-        self._camera_tiles()
-        x, y = 10, self._status_y
-        self._light(tick.feedback.interface, "interface", x, y)
-        self._light(tick.feedback.manipulator, "manipulator", x, y + 46)
-        speed = f"{cmd.speed_scale:.2f}"
-        self._text(f"mode {cmd.mode.value}   frame {cmd.frame.value}   speed {speed}   gripper {cmd.gripper.value}"
-                   f"   dead-man {'HELD' if cmd.enable else 'released'}", (x, y + 100))
-        limiter = tick.safety.limiter
-        self._text(f"limiter: {limiter or 'none'}" + (f" (severity {tick.safety.severity:.2f})" if limiter else ""),
-                   (x, y + 124), WARN if limiter else FG)
-        status = tick.task
-        self._text(f"task: {status.phase or '-'}   progress {100 * status.progress:.0f}%"
-                   f"{'   SUCCESS' if status.success else ''}   t = {tick.time_s:.1f} s", (x, y + 148))
-        pg.draw.rect(self.screen, DIM, (x, y + 172, 300, 10), 1)
-        pg.draw.rect(self.screen, (80, 160, 255), (x, y + 172, int(300 * np.clip(status.progress, 0, 1)), 10))
-        self._joint_bars(480, y)
-        pg.display.flip()
-        self.redraws += 1
+        cmd, shown = tick.command, self.cameras.latest if self.cameras is not None else {}
+        tiles = tuple(CameraTile(name, jpeg, t, tick.time_s - t) for name, (jpeg, t) in shown.items())
+        self.window.draw(ConsoleView(
+            tick.time_s, tick.feedback.interface, tick.feedback.manipulator, cmd.mode.value, cmd.frame.value,
+            cmd.speed_scale, cmd.gripper.value, cmd.enable, tick.safety.limiter, tick.safety.severity,
+            tick.task.phase, tick.task.progress, tick.task.success, tick.observation.q, tiles))
 
     def metrics(self) -> dict[str, object]:
         return {"console_redraws": self.redraws}
 
     def on_close(self) -> None:
-        if self._pg is not None:
-            self._pg.display.quit()
-            self._pg = None
+        if self.window is not None:
+            self.window.close()

@@ -114,6 +114,7 @@ class Station:
         self._finished_s: float | None = None
         self._status_s = 0.0
         self._seen_server = False
+        self.console = None
         self._server_gone_s: float | None = None  # station clock [s] when the server's token went
 
     @property
@@ -133,6 +134,10 @@ class Station:
         self.clock.synchronise(timeout_s=self.settings.wait_s)
         self.driver = self.make_driver(self.info)
         self.driver.connect()
+        if not self.settings.headless:
+            from app.remote.console import StationConsole
+
+            self.console = StationConsole(self, self.info, self.driver, self.settings.console_hz)
         self.period_s = 1.0 / (self.settings.poll_hz or self.info.loop_hz)
         self.t0 = time.monotonic()
         self.wants_control = not self.settings.observe
@@ -200,13 +205,18 @@ class Station:
         if self._finished_s is not None and now - self._finished_s > FINISH_GRACE_S:
             self.end_reason = "driver_finished"
             return False
-        if self.settings.status_every_s and now - self._status_s >= self.settings.status_every_s:
+        if self.console is not None and not self.console.step(now):
+            self.end_reason = "console_closed"
+            return False
+        if self.settings.headless and self.settings.status_every_s and now - self._status_s >= \
+                self.settings.status_every_s:
             self._status_s = now
             self._say(self.status_line())
         return True
 
     def feedback(self, message: FeedbackMessage) -> None:
         """The loop's feedback arrived: hand it to the driver (it must not block)."""
+        self.view.feedback = message.feedback
         self.driver.send_feedback(message.feedback)
 
     def _estop(self, now: float) -> None:
@@ -280,4 +290,7 @@ class Station:
             pass
         if self.driver is not None:
             self.driver.disconnect()
+        if self.console is not None:
+            self.console.close()
+            self.console = None
         self.link.close()

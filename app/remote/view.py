@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from app.core.feedback import Feedback
 from app.core.remote.messages import EventMessage, FrameMessage
 from app.core.remote.state import StateMessage
 
@@ -30,6 +31,7 @@ class StationView:
 
     window: int = 2000
     state: StateMessage | None = None
+    feedback: Feedback | None = None
     cameras: dict[str, Shown] = field(default_factory=dict)
     events: deque[EventMessage] = field(default_factory=lambda: deque(maxlen=200))
     states: int = 0

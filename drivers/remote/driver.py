@@ -122,8 +122,7 @@ class RemoteDriver(Driver):
             request = ClockRequest.decode(query.payload.to_bytes() if query.payload is not None else b"")
         except HmmError:
             return
-        query.reply(query.key_expr, ClockReply(request.station_s, now).encode(), express=True,
-                    priority=zenoh.Priority.REAL_TIME)
+        query.reply(query.key_expr, ClockReply(request.station_s, now).encode(), express=True)
 
     def _answer_info(self, query: zenoh.Query) -> None:
         if self._info:
