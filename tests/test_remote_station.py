@@ -13,7 +13,6 @@ import pygame
 from app.core.command import Gripper
 from app.core.feedback import Feedback, LightState
 from app.core.observation import Observation
-from app.core.remote.feedback import FeedbackMessage
 from app.core.remote.info import SessionDescription
 from app.core.remote.keys import KeySpace
 from app.core.remote.messages import FrameMessage
