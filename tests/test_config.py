@@ -15,13 +15,12 @@ import pytest
 from app.actuation.actuators import ACTUATORS
 from app.actuation.actuators.config import HYDRAULIC_MODELS, HydraulicConfig
 from app.actuation.controllers import CONTROLLERS
-from app.cli.flags import flag_names, walk
 from app.cli.parser import PLUGIN_FIELDS
 from app.control.resolvers import RESOLVERS
 from app.core.config import GRASP_MODES, CameraConfig, GraspConfig, SafetyConfig, SessionConfig
 from app.core.errors import ConfigError, UnknownNameError
 from app.core.registry import Registry
-from app.core.settings import Flag
+from app.core.settings import Flag, flag_names, walk
 from drivers import get_driver_plugin
 from drivers.base import DriverContext
 from drivers.phone import PhoneConfig
@@ -148,5 +147,5 @@ def test_plugin_flags_carry_their_prefix_and_never_collide() -> None:
 
 def test_session_defaults_are_the_command_line_defaults() -> None:
     cfg = SessionConfig()
-    assert (cfg.actuators, cfg.controller, cfg.control_hz, cfg.duration_s) == ("hydraulic", "rate", 200.0, 60.0)
+    assert (cfg.actuators, cfg.controller, cfg.control_hz, cfg.duration_s) == ("hydraulic", "damped", 200.0, 60.0)
     assert (cfg.safety.limit_margin_rad, cfg.safety.sigma_slow, cfg.safety.sigma_stop) == (0.01, 0.05, 0.01)

@@ -51,6 +51,7 @@ SUBCOMMANDS.register("review", "app.operator.review:main")
 SUBCOMMANDS.register("sweep", "app.tools.sweep.main:main")
 SUBCOMMANDS.register("serve", "app.cli.remote:serve")
 SUBCOMMANDS.register("station", "app.cli.remote:station")
+SUBCOMMANDS.register("study", "app.tools.study.main:main")
 
 
 def has_display() -> bool:

@@ -15,9 +15,12 @@ argparse arguments, so a plugin adds a flag in one place: its settings class.
 
 from __future__ import annotations
 
+import functools
 import math
+import types
+import typing
 from collections.abc import Callable
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import MISSING, Field, dataclass, field, fields
 from typing import Any, ClassVar
 
 from app.core.errors import ConfigError
@@ -154,3 +157,37 @@ def resolve_config(kind: str, name: str, config_class: type | None, value: objec
     if not isinstance(value, config_class):
         raise ConfigError(f"{kind} {name!r} takes a {config_class.__name__}, got a {type(value).__name__}")
     return value
+
+
+def _strip_optional(tp: Any) -> Any:
+    if isinstance(tp, types.UnionType) or typing.get_origin(tp) is typing.Union:
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        return args[0] if len(args) == 1 else tp
+    return tp
+
+
+@functools.cache
+def _fields(cls: type[Settings]) -> tuple[tuple[Field, Any, Flag | None], ...]:
+    """(field, type without Optional, its Flag or None) of every field of ``cls``."""
+    hints = typing.get_type_hints(cls)
+    return tuple((f, _strip_optional(hints[f.name]), f.metadata.get("flag")) for f in fields(cls))
+
+
+def _nested(tp: Any) -> bool:
+    return isinstance(tp, type) and issubclass(tp, Settings)
+
+
+def walk(cls: type[Settings]) -> list[tuple[type[Settings], str, Flag, Any]]:
+    """(settings class, field name, flag, value type) of every command-line field of ``cls``, nested included."""
+    out = []
+    for f, tp, flag in _fields(cls):
+        if _nested(tp):
+            out += walk(tp)
+        elif flag is not None and flag.name:
+            out.append((cls, f.name, flag, tp))
+    return out
+
+
+def flag_names(cls: type[Settings]) -> list[str]:
+    """Every flag and alias of ``cls`` (nested classes included)."""
+    return [name for _, _, flag, _ in walk(cls) for name in (flag.name, *flag.aliases)]

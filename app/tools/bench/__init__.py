@@ -14,6 +14,7 @@ BENCHMARKS: Registry[Callable[[list[str]], int]] = Registry("benchmark", {
     "feedback": "app.tools.bench.feedback:main",
     "sweep": "app.tools.sweep.bench:main",
     "remote": "app.tools.bench.remote:main",
+    "tracking": "app.tools.bench.hydraulic_goals:main",
 })
 
 
