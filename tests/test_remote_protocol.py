@@ -48,7 +48,8 @@ STATE = StateMessage(42, 0.42, 99.5, "s1", "fault", "station s2 lost", estop=Tru
                      gripper_opening_m=0.04, q=(0.1,) * 7, qd=(-0.01,) * 7, tool_position=(1.0, 2.0, 3.0),
                      tool_rotation=tuple(np.eye(3).ravel().tolist()), phase="carried", progress=0.5)
 FEEDBACK = Feedback(3.0, LightState("fault", "red", (230, 30, 30), "e-stop"), LightState("on", "blue", (40, 110, 255)),
-                    "singularity", 0.7, (0.1, math.nan, -0.01), True, Gripper.CLOSE, True, True, True)
+                    "singularity", 0.7, (0.1, math.nan, -0.01), True, Gripper.CLOSE, True, True, True,
+                    (1.0, -2.0, 3.5, 0.1, 0.2, -0.3), (0.5,) * 6, tuple((0.1 * i, -0.2, 0.3) for i in range(6)), 12.5)
 MESSAGES = [COMMAND, JOG, TARGETS, EstopMessage(3, 10.25, True), EstopMessage(4, 11.0, False),
             ControlRequest("station-1", True), ControlRequest("s2", False), ControlReply("refused", "station-1"),
             ClockRequest(5.5), ClockReply(5.5, 1e6 + 0.125), STATE, FeedbackMessage(FEEDBACK),

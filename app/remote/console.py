@@ -7,19 +7,29 @@ control; a driver's own keys and drawing strip work as they do locally."""
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from app.core.feedback import LightState
 from app.core.remote.info import SessionDescription
 from app.operator.console_window import CameraTile, ConsoleView, ConsoleWindow
+from app.remote.view import StationView
 from drivers.base import ConsoleAttachable, Driver
 
-if TYPE_CHECKING:
-    from app.remote.station import Station
-
 KEYS = {"f9": "estop", "f10": "reset", "f11": "toggle"}  # station keys -> requests
+
+
+class Station(Protocol):
+    """What the console needs of its station (:class:`app.remote.station.Station`)."""
+
+    me: str
+    holder: str
+    view: StationView
+    requests: list[str]
+
+    def shows(self, camera: str) -> bool:
+        """True when ``camera`` is among those to show."""
 
 
 class StationConsole:
@@ -27,7 +37,7 @@ class StationConsole:
 
     def __init__(self, station: Station, info: SessionDescription, driver: Driver, refresh_hz: float) -> None:
         self.station, self.every_s = station, 1.0 / refresh_hz
-        names = tuple(n for n in info.cameras if station.settings.shows(n))
+        names = tuple(n for n in info.cameras if station.shows(n))
         attach = driver.attach_surface if isinstance(driver, ConsoleAttachable) else None
         self.window = ConsoleWindow(names, info.joint_names, np.array(info.lower), np.array(info.upper),
                                     tuple(driver.console_keys), driver.on_console_keys, attach,

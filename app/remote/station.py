@@ -121,6 +121,10 @@ class Station:
     def me(self) -> str:
         return self.settings.station
 
+    def shows(self, camera: str) -> bool:
+        """True when ``camera`` is among the ``--cameras`` to show."""
+        return self.settings.shows(camera)
+
     @property
     def holder(self) -> str:
         """The controlling station as the newest state says ("" nobody or no state yet)."""

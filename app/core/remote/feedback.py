@@ -3,7 +3,9 @@ station hands its own driver the same feedback a local session would (``Driver.s
 
 Layout after the header: f64 loop time [s]; the interface light, then the manipulator light, each as str state,
 str colour, 3 u8 red/green/blue, str reason; str limiter; f64 severity in [0, 1]; vec limit distances [rad]
-(NaN allowed: a non-finite joint state); u8 flags (bit 0 in_contact, 1 holding, 2 estop, 3 fault); u8 gripper.
+(NaN allowed: a non-finite joint state); u8 flags (bit 0 in_contact, 1 holding, 2 estop, 3 fault); u8 gripper;
+vec contact wrench in world axes and vec contact wrench in tool axes (each 0 or 6: force [N], moment [N m]);
+u8 n, the tool Jacobian's columns (0: none), then 6 n f64 row-major (linear rows first); f64 grip force [N].
 """
 
 from __future__ import annotations
@@ -43,7 +45,11 @@ class FeedbackMessage:
         _light(w, f.manipulator)
         flags = sum(1 << i for i, name in enumerate(FLAGS) if getattr(f, name))
         w.str(f.limiter).f64(f.severity).vec(tuple(f.limit_distance_rad)).u8(flags)
-        return w.u8(GRIPPERS.index(Gripper(f.gripper).value)).bytes()
+        w.u8(GRIPPERS.index(Gripper(f.gripper).value))
+        w.vec(tuple(f.contact_wrench_world)).vec(tuple(f.contact_wrench_tool))
+        columns = len(f.tool_jacobian[0]) if f.tool_jacobian else 0
+        w.u8(columns).floats(tuple(v for row in f.tool_jacobian for v in row))
+        return w.f64(f.gripper_force_n).bytes()
 
     @classmethod
     def decode(cls, data: bytes) -> FeedbackMessage:
@@ -51,12 +57,17 @@ class FeedbackMessage:
         time_s, interface, manipulator = r.f64(), _read_light(r), _read_light(r)
         limiter, severity, distances, flags = r.str(), r.f64(), r.vec(finite=False), r.u8()
         gripper = r.choice(GRIPPERS, "gripper")
+        world, tool, columns = r.vec(finite=False) or (), r.vec(finite=False) or (), r.u8()
+        flat = r.floats(6 * columns, finite=False)
+        jacobian = tuple(flat[i * columns:(i + 1) * columns] for i in range(6)) if columns else ()
+        grip = r.f64()
         r.end()
         if flags >> len(FLAGS):
             raise ProtocolError(f"feedback flags {flags:#04x} set reserved bits")
         named = {name: bool(flags >> i & 1) for i, name in enumerate(FLAGS)}
         try:
             return cls(Feedback(time_s, interface, manipulator, limiter, severity, distances or (),
-                                gripper=Gripper(gripper), **named))
+                                gripper=Gripper(gripper), contact_wrench_world=world, contact_wrench_tool=tool,
+                                tool_jacobian=jacobian, gripper_force_n=grip, **named))
         except CommandError as exc:
             raise ProtocolError(f"feedback out of range: {exc}") from None
