@@ -105,3 +105,11 @@ def test_delayed_input_still_moves_the_arm_and_stale_input_does_not() -> None:
 def test_bad_injection_values_are_rejected() -> None:
     with pytest.raises(ConfigError, match="loss"):
         InjectedDriver(ConstantDriver(), loss=1.0)
+
+
+def test_a_driver_that_finished_but_keeps_sending_its_idle_command_still_ends_the_session() -> None:
+    cfg = SessionConfig(world="empty", driver="scripted", actuators="ideal", duration_s=30.0,
+                        injection=InjectionConfig(delay_ms=30.0))
+    with Session(cfg) as session:
+        metrics = session.run()
+    assert metrics["end_reason"] == "driver_finished" and metrics["sim_time_s"] < 20.0

@@ -49,6 +49,7 @@ class InjectedDriver(Driver):
         self._queue: list[tuple[float, int, OperatorCommand]] = []  # (arrival [s], sequence, command)
         self._sent = 0
         self._delivered = -1
+        self._finish_seq: int | None = None
         self.counts = {"sent": 0, "lost": 0, "overtaken": 0, "delivered": 0}
 
     # -- the Driver contract, forwarded ---------------------------------------------------------------------
@@ -64,8 +65,10 @@ class InjectedDriver(Driver):
 
     @property
     def finished(self) -> bool:
-        """The inner driver finished and nothing is left on the link."""
-        return self.inner.finished and not self._queue
+        """The inner driver finished and everything it sent until then has left the link (a finished driver that
+        keeps sending its idle command, like the scripted operator, still finishes)."""
+        return (self.inner.finished and self._finish_seq is not None
+                and all(seq >= self._finish_seq for _, seq, _ in self._queue))
 
     @property
     def estopped(self) -> bool:
@@ -97,6 +100,8 @@ class InjectedDriver(Driver):
                 jitter = self._rng.uniform(-self.jitter_s, self.jitter_s) if self.jitter_s else 0.0
                 heapq.heappush(self._queue, (now_s + max(0.0, self.delay_s + jitter), self._sent, cmd))
             self._sent += 1
+        if self._finish_seq is None and self.inner.finished:
+            self._finish_seq = self._sent  # commands numbered below this were sent before the driver finished
         newest: tuple[int, OperatorCommand] | None = None
         while self._queue and self._queue[0][0] <= now_s + 1e-9:
             _, seq, arrived = heapq.heappop(self._queue)
