@@ -33,7 +33,8 @@ ROOT = Path(__file__).resolve().parent.parent
 # every plugin's flags start with its prefix
 PREFIXES = {("driver", "scripted"): "--scripted-", ("driver", "gamepad"): "--gamepad-",
             ("driver", "spacemouse"): "--spacemouse-", ("driver", "master_arm"): "--master-",
-            ("driver", "phone"): "--phone-", ("driver", "replay"): "--replay-", ("world", "pin_place"): "--pin-",
+            ("driver", "phone"): "--phone-", ("driver", "replay"): "--replay-", ("driver", "remote"): "--remote-",
+            ("world", "pin_place"): "--pin-",
             ("world", "hoist_chain"): "--hoist-chain", ("actuators", "hydraulic"): "--hydraulic"}
 
 
