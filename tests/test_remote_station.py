@@ -89,3 +89,48 @@ def test_the_station_hands_feedback_to_its_driver_and_shows_lights_and_frames() 
     finally:
         station.close()
         server.disconnect()
+
+
+def test_garbage_from_the_holder_never_moves_the_arm_and_is_counted() -> None:
+    from app.core.command import OperatorCommand
+    from app.core.remote.messages import CommandMessage, EstopMessage
+
+    endpoint, sid = free_endpoint(), session_id()
+    server = RemoteDriver(RemoteConfig(session_id=sid, listen=endpoint))
+    server.connect()
+    keys = KeySpace(sid)
+    station = StationLink(keys, RemoteConfig(session_id=sid, listen="", connect=endpoint).link, "s1")
+    station.open()
+    rng = np.random.default_rng(7)
+    try:
+        deadline = time.monotonic() + 10
+        while server.control.holder != "s1" and time.monotonic() < deadline:
+            server.poll(0.0, None)
+            station.control(True, timeout_s=0.05)
+        station.send_command(1, OperatorCommand(timestamp_s=server.clock()))  # released: armed
+        held = CommandMessage(2, OperatorCommand(timestamp_s=server.clock(), enable=True, twist=(0.5,) + (0.0,) * 5))
+        clean = held.encode()
+        payloads = [rng.integers(0, 256, int(rng.integers(0, 120)), dtype=np.uint8).tobytes() for _ in range(150)]
+        for _ in range(150):  # the held command with one bit flipped or cut short
+            data = bytearray(clean)
+            if rng.random() < 0.5:
+                bit = int(rng.integers(len(data) * 8))
+                data[bit // 8] ^= 1 << (bit % 8)
+            else:
+                del data[int(rng.integers(len(data))):]
+            payloads.append(bytes(data))
+        payloads.append(EstopMessage(1, 0.0).encode())  # a well-formed message of another kind on the command key
+        moved = []
+        for data in payloads:
+            station.z.put(keys.command("s1"), data)
+            time.sleep(0.001)
+            cmd = server.poll(1.0, None)
+            if cmd is not None and cmd.enable:
+                moved.append(data)
+        time.sleep(0.05)
+        cmd = server.poll(1.0, None)
+        assert moved == [] and (cmd is None or not cmd.enable)
+        assert server.counters()["malformed"] >= 290 and server.counters()["received"] == 1
+    finally:
+        station.close()
+        server.disconnect()
