@@ -42,5 +42,5 @@ def test_labels_are_readable_and_lines_stay_in_their_column() -> None:
         gap = {tuple(screen.get_at((x, y)))[:3] for x in range(STATUS_W - 8, lay.bars_x, 2)
                for y in range(lay.status_y, lay.height - lay.strip_h, 2)}
         assert gap == {BG}, gap
-        cut = console._fit("outside limits: " + ", ".join(session.robot.joint_names), 200)
-        assert cut.endswith("...") and console.font.size(cut)[0] <= 200
+        cut = console.window._fit("outside limits: " + ", ".join(session.robot.joint_names), 200)
+        assert cut.endswith("...") and console.window.font.size(cut)[0] <= 200
