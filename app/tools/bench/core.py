@@ -1,7 +1,12 @@
-"""``python main.py bench core``: loop real-time factor and the seed resolver's solve time against pinv.
+"""``python main.py bench core``: the loop's real-time factor beside its physics-only ceiling, per-section tick
+times, and the seed resolver's solve time against pinv.
 
-1. The empty-world scripted session (ideal actuators) headless with recording, repeated
-   ``--repeats`` times: real-time factor (simulated / wall time) and per-section tick times.
+1. Recorded headless scripted sessions (``--cases``: ``empty`` with ideal actuators, ``pin_place`` with hydraulic
+   actuators, ``hoist_chain simple`` and ``hoist_chain collision`` with ideal actuators), each repeated
+   ``--repeats`` times up to ``--duration`` simulated seconds. For each: the loop's real-time factor (simulated /
+   wall time), the physics-only ceiling measured in the same run (simulated time / the wall time spent inside
+   ``stepSimulation`` alone: the same bodies, contacts and steps with no loop work), their ratio (goal >= 0.6),
+   and the mean time of every loop section per tick [us] (the recorder's ``record`` section: goal <= 100 us).
 2. The seed resolver and numpy's pinv on the same ``--samples`` random Jacobians and twists of
    urdf/hmm_arm.urdf, interleaved in one run: median and p99 solve time [us] and their ratio.
 """
@@ -12,27 +17,68 @@ import argparse
 import json
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from app.control.resolvers import ResolverInput, make_resolver
 from app.core.config import SessionConfig
+from app.core.errors import ConfigError
 from app.robot.robot_model import RobotModel
 from app.session.loop import Session
+from worlds.hoist_chain import ChainConfig
+
+# label -> (world, actuators, world settings, goal real-time factor with recording on)
+CASES: dict[str, tuple[str, str, ChainConfig | None, float]] = {
+    "empty": ("empty", "ideal", None, 20.0),
+    "pin_place": ("pin_place", "hydraulic", None, 10.0),
+    "hoist_chain simple": ("hoist_chain", "ideal", ChainConfig(model="simple"), 10.0),
+    "hoist_chain collision": ("hoist_chain", "ideal", ChainConfig(model="collision"), 2.0),
+}
+CEILING_GOAL = 0.6  # loop real-time factor / physics-only ceiling
+RECORD_GOAL_US = 100.0  # recorder cost per tick
 
 
-def _loop_rtf(repeats: int) -> dict[str, float]:
-    rtfs, timing = [], {}
+class StepClock:
+    """Wraps a Sim's ``step`` and adds up the wall time [s] spent in it (the physics-only cost of a run)."""
+
+    def __init__(self, step: Callable[[], None]) -> None:
+        self._step = step
+        self.total_s = 0.0
+        self.steps = 0
+
+    def __call__(self) -> None:
+        t0 = time.perf_counter()
+        self._step()
+        self.total_s += time.perf_counter() - t0
+        self.steps += 1
+
+
+def run_case(label: str, duration_s: float, record_path: Path) -> dict[str, float]:
+    """One recorded session of case ``label``: real-time factor, physics-only ceiling, section times [us]."""
+    world, actuators, world_config, _ = CASES[label]
+    cfg = SessionConfig(world=world, actuators=actuators, duration_s=duration_s, record_path=record_path,
+                        world_config=world_config)
+    with Session(cfg) as session:
+        clock = StepClock(session.sim.step)
+        session.sim.step = clock  # type: ignore[method-assign]
+        metrics = session.run()
+    sim_s = metrics["sim_time_s"]
+    ceiling = sim_s / clock.total_s if clock.total_s > 0 else float("nan")
+    return {"sim_time_s": sim_s, "real_time_factor": metrics["real_time_factor"], "ceiling_rtf": ceiling,
+            "rtf_over_ceiling": metrics["real_time_factor"] / ceiling, "step_us": 1e6 * clock.total_s / clock.steps,
+            **{f"tick_{k}": v for k, v in metrics["timing_us"].items()}}
+
+
+def loop_cases(labels: list[str], repeats: int, duration_s: float) -> dict[str, dict[str, float]]:
+    """Every case ``repeats`` times; per case the run with the median real-time factor."""
+    out: dict[str, dict[str, float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for i in range(repeats):
-            cfg = SessionConfig(actuators="ideal", duration_s=60.0, record_path=Path(tmp) / f"bench{i}.rrd")
-            with Session(cfg) as session:
-                metrics = session.run()
-            rtfs.append(metrics["real_time_factor"])
-            timing = metrics["timing_us"]
-    return {"real_time_factor_median": float(np.median(rtfs)), "real_time_factor_min": float(np.min(rtfs)),
-            "sim_time_s": metrics["sim_time_s"], **{f"tick_{k}": v for k, v in timing.items()}}
+        for label in labels:
+            runs = [run_case(label, duration_s, Path(tmp) / f"bench{i}.rrd") for i in range(max(1, repeats))]
+            out[label] = runs[int(np.argsort([r["real_time_factor"] for r in runs])[len(runs) // 2])]
+    return out
 
 
 def _solve_times(samples: int, seed: int) -> dict[str, float]:
@@ -59,18 +105,43 @@ def _solve_times(samples: int, seed: int) -> dict[str, float]:
             "seed_vs_pinv_p99": float(np.percentile(s, 99) / np.percentile(p, 99))}
 
 
+def _print_cases(results: dict[str, dict[str, float]]) -> None:
+    print("| case | simulated [s] | loop RTF | goal | physics-only ceiling | loop / ceiling (goal >= "
+          f"{CEILING_GOAL:g}) | step [us] |\n|---|---|---|---|---|---|---|")
+    for label, r in results.items():
+        print(f"| {label} | {r['sim_time_s']:.1f} | {r['real_time_factor']:.2f}x | >= {CASES[label][3]:g}x | "
+              f"{r['ceiling_rtf']:.2f}x | {r['rtf_over_ceiling']:.2f} | {r['step_us']:.1f} |")
+    sections = [k for k in next(iter(results.values())) if k.startswith("tick_")]
+    print(f"\nper tick [us] (record goal <= {RECORD_GOAL_US:g})\n\n| case | "
+          + " | ".join(k[5:-3] for k in sections) + " |\n|---|" + "---|" * len(sections))
+    for label, r in results.items():
+        print(f"| {label} | " + " | ".join(f"{r[k]:.0f}" for k in sections) + " |")
+
+
 def main(argv: list[str]) -> int:
-    """Run the benchmark; prints a Markdown table and optionally writes ``--json``."""
-    parser = argparse.ArgumentParser(prog="python main.py bench core", description=__doc__)
-    parser.add_argument("--repeats", type=int, default=3, help="demo sessions to time (default 3)")
+    """Run the benchmark; prints Markdown tables and optionally writes ``--json``."""
+    parser = argparse.ArgumentParser(prog="python main.py bench core", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--cases", default=",".join(CASES),
+                        help=f"comma-separated loop cases (default all: {', '.join(CASES)}; '' for none)")
+    parser.add_argument("--repeats", type=int, default=1, help="sessions per case; the median is kept (default 1)")
+    parser.add_argument("--duration", type=float, default=20.0, metavar="S",
+                        help="simulated seconds per session at most (default 20)")
     parser.add_argument("--samples", type=int, default=5000, help="Jacobians to solve (default 5000)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", type=Path, default=None, help="write the results as JSON")
     args = parser.parse_args(argv)
-    results = {**_loop_rtf(args.repeats), **_solve_times(args.samples, args.seed)}
-    print("| metric | value |\n|---|---|")
-    for key, value in results.items():
+    labels = [s.strip() for s in args.cases.split(",") if s.strip()]
+    unknown = [s for s in labels if s not in CASES]
+    if unknown:
+        raise ConfigError(f"--cases {','.join(unknown)}: unknown; choose from {', '.join(CASES)}")
+    cases = loop_cases(labels, args.repeats, args.duration)
+    solve = _solve_times(args.samples, args.seed)
+    if cases:
+        _print_cases(cases)
+    print("\n| resolver metric | value |\n|---|---|")
+    for key, value in solve.items():
         print(f"| {key} | {value:.3f} |")
     if args.json is not None:
-        args.json.write_text(json.dumps(results, indent=2) + "\n")
+        args.json.write_text(json.dumps({"cases": cases, "solve": solve}, indent=2) + "\n")
     return 0
