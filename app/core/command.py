@@ -41,6 +41,9 @@ class Gripper(StrEnum):
     HOLD = "hold"
 
 
+_ENUMS = (("mode", Mode), ("frame", Frame), ("gripper", Gripper))
+
+
 def _vector(name: str, value: object, length: int | None, bound: float | None) -> tuple[float, ...]:
     if type(value) is tuple and (length is None or len(value) == length) and all(  # fast path: plain floats
             type(v) is float and math.isfinite(v) and (bound is None or -bound <= v <= bound) for v in value):
@@ -92,9 +95,12 @@ class OperatorCommand:
             raise CommandError(f"timestamp_s must be a finite number of seconds, got {self.timestamp_s!r}")
         if not isinstance(self.enable, (bool, np.bool_)):
             raise CommandError(f"enable must be a bool, got {self.enable!r}")
-        for attr, enum in (("mode", Mode), ("frame", Frame), ("gripper", Gripper)):
+        for attr, enum in _ENUMS:
+            value = getattr(self, attr)
+            if type(value) is enum:  # already a member (the common case): no conversion
+                continue
             try:
-                set_(self, attr, enum(getattr(self, attr)))
+                set_(self, attr, enum(value))
             except ValueError:
                 valid = ", ".join(e.value for e in enum)
                 raise CommandError(f"{attr} must be one of {valid}, got {getattr(self, attr)!r}") from None

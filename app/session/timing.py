@@ -3,10 +3,24 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 
 import numpy as np
+
+
+class _Section:
+    """The context manager of one named section (a class: a generator context manager costs ~3 us a use)."""
+
+    __slots__ = ("_name", "_t0", "_totals")
+
+    def __init__(self, totals: dict[str, float], name: str) -> None:
+        self._totals, self._name, self._t0 = totals, name, 0.0
+
+    def __enter__(self) -> None:
+        self._t0 = time.perf_counter()
+
+    def __exit__(self, *exc: object) -> None:
+        totals = self._totals
+        totals[self._name] = totals.get(self._name, 0.0) + time.perf_counter() - self._t0
 
 
 class CycleTimer:
@@ -19,15 +33,14 @@ class CycleTimer:
         self.overruns = 0
         self._tick_start = 0.0
         self.tick_times: list[float] = []
+        self._sections: dict[str, _Section] = {}
 
-    @contextmanager
-    def section(self, name: str) -> Iterator[None]:
-        """Time the enclosed block under ``name``."""
-        t0 = time.perf_counter()
-        try:
-            yield
-        finally:
-            self.totals[name] = self.totals.get(name, 0.0) + time.perf_counter() - t0
+    def section(self, name: str) -> _Section:
+        """Time the enclosed block (``with timer.section(name):``) under ``name``; not reentrant per name."""
+        sec = self._sections.get(name)
+        if sec is None:
+            sec = self._sections[name] = _Section(self.totals, name)
+        return sec
 
     def start_tick(self) -> None:
         """Mark the start of a control tick."""

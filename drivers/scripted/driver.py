@@ -9,6 +9,8 @@ waypoint's gripper request and waits ``dwell_s``; after the last one it reports 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from app.core.command import Frame, Gripper, OperatorCommand
@@ -66,14 +68,16 @@ class ScriptedDriver(Driver):
         target_rot = self._start_rotation if wp.rotation is None else wp.rotation
         e_pos = wp.position - obs.tool_position  # (3,) [m]
         e_rot = rotation_error(target_rot, obs.tool_rotation)  # (3,) [rad], world axes
-        if np.linalg.norm(e_pos) <= wp.tolerance_m and np.linalg.norm(e_rot) <= wp.tolerance_rad:
+        if math.hypot(*e_pos.tolist()) <= wp.tolerance_m and math.hypot(*e_rot.tolist()) <= wp.tolerance_rad:
             if wp.gripper is not Gripper.HOLD:
                 self._gripper = wp.gripper
             self._dwell_until = now_s + wp.dwell_s
             return OperatorCommand(timestamp_s=now_s, enable=False, gripper=self._gripper, source=self.name)
-        stick = np.concatenate([e_pos / self.config.full_stick_at_m, e_rot / self.config.full_stick_at_rad])
-        peak = float(np.max(np.abs(stick)))
+        # plain floats (n = 6): cheaper than numpy here, and OperatorCommand takes a float tuple without a copy
+        stick = [v / self.config.full_stick_at_m for v in e_pos.tolist()]
+        stick += [v / self.config.full_stick_at_rad for v in e_rot.tolist()]
+        peak = max(map(abs, stick))
         if peak > 1.0:
-            stick /= peak
+            stick = [v / peak for v in stick]
         return OperatorCommand(timestamp_s=now_s, enable=True, twist=tuple(stick), frame=Frame.BASE,
                                gripper=self._gripper, speed_scale=wp.speed_scale, source=self.name)

@@ -47,22 +47,30 @@ class IdealActuators(Actuator):
         self.qd_ref = np.zeros(self.model.nv)  # (nq,) [rad/s, m/s], full-model order
         self.bound = self.model.effortLimit * self.effort_scale
         self.bound[self.fingers] = self.gripper.force_n
+        self._neg_bound = -self.bound
         self.tau = np.zeros(self.model.nv)
         self.q_ref = sim.joint_state().q  # (n,) [rad] chain position reference, integrated from qd_ref
+        self._qd_chain = self.qd_ref[self.chain]  # (n,) the chain's part of qd_ref
+        self._accel = np.zeros(self.model.nv)  # the per-step scratch of the RNEA acceleration (no allocation)
 
     def command(self, cmd: JointCommand) -> None:
         self.qd_ref[self.chain] = cmd.qd
         self.qd_ref[self.fingers] = cmd.gripper * self.gripper.speed_mps
+        self._qd_chain = self.qd_ref[self.chain]
 
     def before_step(self, sim: Sim) -> None:
         q, qd = sim.full_state()
         q_chain = q[self.chain]
-        self.q_ref = np.clip(self.q_ref + self.qd_ref[self.chain] * sim.dt_s,
-                             q_chain - self.max_lag_rad, q_chain + self.max_lag_rad)
-        target = self.qd_ref.copy()
-        target[self.chain] += self.position_gain_per_s * (self.q_ref - q_chain)
-        tau = pin.rnea(self.model, self.data, q, qd, (target - qd) / sim.dt_s)
-        self.tau = np.minimum(np.maximum(tau, -self.bound), self.bound)
+        q_ref = self.q_ref + self._qd_chain * sim.dt_s
+        np.minimum(np.maximum(q_ref, q_chain - self.max_lag_rad, out=q_ref), q_chain + self.max_lag_rad, out=q_ref)
+        self.q_ref = q_ref
+        accel = self._accel  # (qd_ref + k (q_ref - q) - qd) / dt, in place, the same arithmetic as before
+        np.copyto(accel, self.qd_ref)
+        accel[self.chain] += self.position_gain_per_s * (q_ref - q_chain)
+        accel -= qd
+        accel /= sim.dt_s
+        tau = pin.rnea(self.model, self.data, q, qd, accel)
+        self.tau = np.minimum(np.maximum(tau, self._neg_bound), self.bound)  # a new array: telemetry keeps the old
         sim.set_full_torques(self.tau)
 
     def telemetry(self) -> dict[str, np.ndarray]:
