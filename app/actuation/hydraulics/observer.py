@@ -55,6 +55,13 @@ class JointObserver:
         self.r_pressure = float(pressure_variance) / self.supply**2  # in (P_L / P_s)^2
         self.h = np.zeros((n, 2, 3))
         self.h[:, 0, 0] = self.h[:, 1, 2] = 1.0
+        # constants of the hot path (the same values, in the same order of operations, as written out)
+        self._p_low, self._p_high = -self.relief / self.supply, self.relief / self.supply
+        self._leak_supply = self.leakage * self.supply
+        self._eye = np.eye(3)
+        self._a = np.zeros((n, 3, 3))  # the linearisation's scratch; its constant entries are set once
+        self._a[:, 0, 1] = 1.0
+        self._noise = np.zeros((n, 3, 3))
         self.reset(np.zeros(n), np.zeros(n))
 
     def reset(self, q: np.ndarray, pressure: np.ndarray) -> None:
@@ -86,31 +93,35 @@ class JointObserver:
         joint_area = ratio * self.area  # [m^3/rad]
         frac = supply_pa[:self.n] / self.supply
         q, qd, p = self.q, self.qd, self.p
+        model, data, supply, damping = self.model, self.data, self.supply, self.damping
+        capacity = joint_area * supply  # [N m] per unit P_L / P_s
+        h_stiffness = h * self.stiffness
+        side = np.sign(spool)
+        valve = self.flow_gain * spool
         for _ in range(self.substeps):
-            tau = joint_area * self.supply * p - self.damping * qd
-            qd = qd + h * pin.aba(self.model, self.data, q, qd, tau)
+            tau = capacity * p - damping * qd
+            qd = qd + h * pin.aba(model, data, q, qd, tau)
             q = q + h * qd
-            flow, _ = self._flow(spool, p, frac)
-            p = p + h * self.stiffness * (flow - joint_area * qd - self.leakage * self.supply * p) / self.supply
-            p = np.minimum(np.maximum(p, -self.relief / self.supply), self.relief / self.supply)
+            root, _ = smooth_sqrt(frac - side * p)
+            p = p + h_stiffness * (valve * root - joint_area * qd - self._leak_supply * p) / supply
+            p = np.minimum(np.maximum(p, self._p_low), self._p_high)
         self.cov = self._propagate(q, spool, p, frac, joint_area)
         self.q, self.qd, self.p = q, qd, p
         self._correct(q_meas, p_meas / self.supply)
 
     def _propagate(self, q: np.ndarray, spool: np.ndarray, p: np.ndarray, frac: np.ndarray,
                    joint_area: np.ndarray) -> np.ndarray:
-        n, dt = self.n, self.dt
+        dt = self.dt
         pin.computeMinverse(self.model, self.data, q)
         inv_inertia = self.inv_inertia = np.diag(self.data.Minv).copy()  # (M^-1)_ii (its diagonal is filled)
         _, slope = self._flow(spool, p, frac)
-        a = np.zeros((n, 3, 3))
-        a[:, 0, 1] = 1.0
+        a = self._a  # row 0 is constant ([0, 1, 0]); rows 1 and 2 are filled here
         a[:, 1, 1] = -self.damping * inv_inertia
         a[:, 1, 2] = joint_area * self.supply * inv_inertia
         a[:, 2, 1] = -self.stiffness * joint_area / self.supply
         a[:, 2, 2] = self.stiffness * (slope - self.leakage * self.supply) / self.supply
         step = a * (dt / 2**TAYLOR_SQUARINGS)
-        f = np.eye(3) + step
+        f = self._eye + step
         term = step
         for order in (2, 3, 4):
             term = term @ step / order
@@ -120,7 +131,7 @@ class JointObserver:
         capacity = joint_area * self.supply
         accel = self.torque_noise * capacity * inv_inertia  # [rad/s^2]
         pressure_rate = self.flow_noise * self.flow_gain * self.stiffness / self.supply  # [1/s]
-        noise = np.zeros((n, 3, 3))
+        noise = self._noise  # diagonal only, overwritten each call
         noise[:, 0, 0] = (0.5 * accel * dt * dt) ** 2
         noise[:, 1, 1] = (accel * dt) ** 2
         noise[:, 2, 2] = (pressure_rate * dt) ** 2
@@ -128,12 +139,15 @@ class JointObserver:
 
     def _correct(self, q_meas: np.ndarray, p_meas: np.ndarray) -> None:
         cov, hm = self.cov, self.h
-        s = hm @ cov @ np.swapaxes(hm, 1, 2)
+        # H selects the angle and the pressure (rows of the identity): H P H^T and P H^T are the selected
+        # entries of P, the same numbers as the products with 0 and 1, without the matrix products
+        cov_ht = cov[:, :, ::2]  # (n, 3, 2) = P H^T
+        s = cov_ht[:, ::2, :].copy()  # (n, 2, 2) = H P H^T
         s[:, 0, 0] += self.r_angle
         s[:, 1, 1] += self.r_pressure
-        gain = cov @ np.swapaxes(hm, 1, 2) @ np.linalg.inv(s)  # (n, 3, 2)
+        gain = cov_ht @ np.linalg.inv(s)  # (n, 3, 2)
         innovation = np.stack([q_meas - self.q, p_meas - self.p], axis=1)[:, :, None]
         dx = (gain @ innovation)[:, :, 0]
         self.q, self.qd, self.p = self.q + dx[:, 0], self.qd + dx[:, 1], self.p + dx[:, 2]
-        cov = (np.eye(3) - gain @ hm) @ cov
+        cov = (self._eye - gain @ hm) @ cov
         self.cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))

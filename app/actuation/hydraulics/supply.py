@@ -98,20 +98,24 @@ class Supply:
             c += gas / (POLYTROPIC * p)
         return c
 
-    def _demand(self, p: float, spool: np.ndarray, load: np.ndarray) -> tuple[float, float]:
-        """Sum of |Q_L| [m^3/s] at supply pressure p [Pa] and its derivative d/dp."""
+    def _demand(self, p: float, spool: np.ndarray, load: np.ndarray,
+                slope: bool = True) -> tuple[float, float]:
+        """Sum of |Q_L| [m^3/s] at supply pressure p [Pa] and its derivative d/dp (0.0 when ``slope`` is
+        False: the common step at the setting needs only the sum)."""
         drop = np.maximum(p - np.sign(spool) * load, 0.0) / self.spec.pressure_pa
         root = np.sqrt(drop)
         flow = self.flow_gain * np.abs(spool)
-        slope = 0.5 * flow / (np.maximum(root, 1e-3) * self.spec.pressure_pa)
-        return float(flow @ root), float(slope.sum())
+        if not slope:
+            return float(flow @ root), 0.0
+        d_dp = 0.5 * flow / (np.maximum(root, 1e-3) * self.spec.pressure_pa)
+        return float(flow @ root), float(d_dp.sum())
 
     def step(self, spool: np.ndarray, load_pa: np.ndarray, dt_s: float) -> float:
         """Advance by ``dt_s`` [s] with the valves at ``spool`` (k,) against load pressures ``load_pa`` (k,);
         returns the new supply pressure [Pa]."""
         spec, p0 = self.spec, self.pressure
         if p0 >= spec.pressure_pa:  # at the setting: stays there unless the valves want more than the pump gives
-            self.demand = self._demand(p0, spool, load_pa)[0]
+            self.demand = self._demand(p0, spool, load_pa, slope=False)[0]
             if self.demand <= spec.pump_max_flow_m3ps:
                 self.pump_flow = self.demand
                 return p0
@@ -122,7 +126,7 @@ class Supply:
             p = p - (c * (p - p0) + demand - spec.pump_max_flow_m3ps) / (c + slope)
             p = min(max(p, 0.0), spec.pressure_pa)
         self.pressure = p
-        self.demand = self._demand(p, spool, load_pa)[0]
+        self.demand = self._demand(p, spool, load_pa, slope=False)[0]
         self.pump_flow = spec.pump_max_flow_m3ps if p < spec.pressure_pa else min(self.demand,
                                                                                   spec.pump_max_flow_m3ps)
         return p
