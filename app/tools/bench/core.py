@@ -55,11 +55,11 @@ class StepClock:
         self.steps += 1
 
 
-def run_case(label: str, duration_s: float, record_path: Path) -> dict[str, float]:
+def run_case(label: str, duration_s: float, record_path: Path, physics_hz: float = 1000.0) -> dict[str, float]:
     """One recorded session of case ``label``: real-time factor, physics-only ceiling, section times [us]."""
     world, actuators, world_config, _ = CASES[label]
     cfg = SessionConfig(world=world, actuators=actuators, duration_s=duration_s, record_path=record_path,
-                        world_config=world_config)
+                        world_config=world_config, physics_hz=physics_hz)
     with Session(cfg) as session:
         clock = StepClock(session.sim.step)
         session.sim.step = clock  # type: ignore[method-assign]
@@ -71,12 +71,14 @@ def run_case(label: str, duration_s: float, record_path: Path) -> dict[str, floa
             **{f"tick_{k}": v for k, v in metrics["timing_us"].items()}}
 
 
-def loop_cases(labels: list[str], repeats: int, duration_s: float) -> dict[str, dict[str, float]]:
+def loop_cases(labels: list[str], repeats: int, duration_s: float,
+               physics_hz: float = 1000.0) -> dict[str, dict[str, float]]:
     """Every case ``repeats`` times; per case the run with the median real-time factor."""
     out: dict[str, dict[str, float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for label in labels:
-            runs = [run_case(label, duration_s, Path(tmp) / f"bench{i}.rrd") for i in range(max(1, repeats))]
+            runs = [run_case(label, duration_s, Path(tmp) / f"bench{i}.rrd", physics_hz)
+                    for i in range(max(1, repeats))]
             out[label] = runs[int(np.argsort([r["real_time_factor"] for r in runs])[len(runs) // 2])]
     return out
 
@@ -127,6 +129,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--repeats", type=int, default=1, help="sessions per case; the median is kept (default 1)")
     parser.add_argument("--duration", type=float, default=20.0, metavar="S",
                         help="simulated seconds per session at most (default 20)")
+    parser.add_argument("--physics-hz", type=float, default=1000.0, metavar="HZ",
+                        help="physics rate of the loop cases (default 1000; 500 halves the steps, see docs/benchmarks.md)")
     parser.add_argument("--samples", type=int, default=5000, help="Jacobians to solve (default 5000)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", type=Path, default=None, help="write the results as JSON")
@@ -135,7 +139,7 @@ def main(argv: list[str]) -> int:
     unknown = [s for s in labels if s not in CASES]
     if unknown:
         raise ConfigError(f"--cases {','.join(unknown)}: unknown; choose from {', '.join(CASES)}")
-    cases = loop_cases(labels, args.repeats, args.duration)
+    cases = loop_cases(labels, args.repeats, args.duration, args.physics_hz)
     solve = _solve_times(args.samples, args.seed)
     if cases:
         _print_cases(cases)
