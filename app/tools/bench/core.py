@@ -130,7 +130,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--duration", type=float, default=20.0, metavar="S",
                         help="simulated seconds per session at most (default 20)")
     parser.add_argument("--physics-hz", type=float, default=1000.0, metavar="HZ",
-                        help="physics rate of the loop cases (default 1000; 500 halves the steps, see docs/benchmarks.md)")
+                        help="physics rate of the loop cases [Hz] (default 1000; 500: half the steps)")
     parser.add_argument("--samples", type=int, default=5000, help="Jacobians to solve (default 5000)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", type=Path, default=None, help="write the results as JSON")
