@@ -4,8 +4,9 @@ times, and the seed resolver's solve time against pinv.
 1. Recorded headless scripted sessions (``--cases``: ``empty`` with ideal actuators, ``pin_place`` with hydraulic
    actuators, ``hoist_chain simple`` and ``hoist_chain collision`` with ideal actuators), each repeated
    ``--repeats`` times up to ``--duration`` simulated seconds. For each: the loop's real-time factor (simulated /
-   wall time), the physics-only ceiling measured in the same run (simulated time / the wall time spent inside
-   ``stepSimulation`` alone: the same bodies, contacts and steps with no loop work), their ratio (goal >= 0.6),
+   wall time; the CPU column divides by the process's CPU time, which other load does not inflate), the
+   physics-only ceiling measured in the same run (simulated time / the wall time spent inside ``stepSimulation``
+   alone: the same bodies, contacts and steps with no loop work), their ratio (goal >= 0.6),
    and the mean time of every loop section per tick [us] (the recorder's ``record`` section: goal <= 100 us).
 2. The seed resolver and numpy's pinv on the same ``--samples`` random Jacobians and twists of
    urdf/hmm_arm.urdf, interleaved in one run: median and p99 solve time [us] and their ratio.
@@ -63,10 +64,13 @@ def run_case(label: str, duration_s: float, record_path: Path, physics_hz: float
     with Session(cfg) as session:
         clock = StepClock(session.sim.step)
         session.sim.step = clock  # type: ignore[method-assign]
+        cpu0 = time.process_time()
         metrics = session.run()
+        cpu_s = time.process_time() - cpu0
     sim_s = metrics["sim_time_s"]
     ceiling = sim_s / clock.total_s if clock.total_s > 0 else float("nan")
-    return {"sim_time_s": sim_s, "real_time_factor": metrics["real_time_factor"], "ceiling_rtf": ceiling,
+    return {"sim_time_s": sim_s, "real_time_factor": metrics["real_time_factor"],
+            "cpu_real_time_factor": sim_s / cpu_s if cpu_s > 0 else float("nan"), "ceiling_rtf": ceiling,
             "rtf_over_ceiling": metrics["real_time_factor"] / ceiling, "step_us": 1e6 * clock.total_s / clock.steps,
             **{f"tick_{k}": v for k, v in metrics["timing_us"].items()}}
 
@@ -108,10 +112,11 @@ def _solve_times(samples: int, seed: int) -> dict[str, float]:
 
 
 def _print_cases(results: dict[str, dict[str, float]]) -> None:
-    print("| case | simulated [s] | loop RTF | goal | physics-only ceiling | loop / ceiling (goal >= "
-          f"{CEILING_GOAL:g}) | step [us] |\n|---|---|---|---|---|---|---|")
+    print("| case | simulated [s] | loop RTF | CPU RTF | goal | physics-only ceiling | loop / ceiling (goal >= "
+          f"{CEILING_GOAL:g}) | step [us] |\n|---|---|---|---|---|---|---|---|")
     for label, r in results.items():
-        print(f"| {label} | {r['sim_time_s']:.1f} | {r['real_time_factor']:.2f}x | >= {CASES[label][3]:g}x | "
+        print(f"| {label} | {r['sim_time_s']:.1f} | {r['real_time_factor']:.2f}x | {r['cpu_real_time_factor']:.2f}x | "
+              f">= {CASES[label][3]:g}x | "
               f"{r['ceiling_rtf']:.2f}x | {r['rtf_over_ceiling']:.2f} | {r['step_us']:.1f} |")
     sections = [k for k in next(iter(results.values())) if k.startswith("tick_")]
     print(f"\nper tick [us] (record goal <= {RECORD_GOAL_US:g})\n\n| case | "
