@@ -6,7 +6,9 @@ the gripper is reported as a finger travel [m] per finger (both fingers move tog
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pybullet
@@ -27,6 +29,25 @@ class JointState:
     finger_travel_m: float = 0.0
 
 
+class CachedClient(BulletClient):
+    """A BulletClient whose functions are bound to its client once. The stock wrapper builds a new
+    ``functools.partial`` on every attribute access (~3 us; worlds, sensing and grasping make dozens a tick)."""
+
+    def __getattr__(self, name: str) -> Any:
+        attribute = super().__getattr__(name)
+        if isinstance(attribute, functools.partial):
+            self.__dict__[name] = attribute  # later look-ups find it without __getattr__
+        return attribute
+
+    def disconnect(self) -> None:
+        """Disconnect and forget the bound functions: a later call raises, as with the stock wrapper, instead of
+        reaching a client PyBullet may have given the same id since."""
+        client, self._client = self._client, -1
+        for name in [k for k, v in self.__dict__.items() if isinstance(v, functools.partial)]:
+            del self.__dict__[name]
+        pybullet.disconnect(physicsClientId=client)
+
+
 class Sim:
     """A PyBullet client holding the arm (fixed base) with the default joint motors disabled.
 
@@ -41,7 +62,7 @@ class Sim:
                  num_substeps: int = 0) -> None:
         self.robot = robot
         self.dt_s = physics_dt_s
-        self.client = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        self.client = CachedClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         c = self.client
         c.setAdditionalSearchPath(pybullet_data.getDataPath())
         c.setGravity(0, 0, -9.81)
