@@ -8,7 +8,7 @@ import numpy as np
 
 
 class _Section:
-    """The context manager of one named section (a class: a generator context manager costs ~2.5 us a use, this ~0.8 us)."""
+    """The context manager of one named section (a class: ~0.8 us a use against ~2.5 us for a generator one)."""
 
     __slots__ = ("_name", "_t0", "_totals")
 
