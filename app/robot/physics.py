@@ -6,7 +6,9 @@ the gripper is reported as a finger travel [m] per finger (both fingers move tog
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pybullet
@@ -27,6 +29,25 @@ class JointState:
     finger_travel_m: float = 0.0
 
 
+class CachedClient(BulletClient):
+    """A BulletClient whose functions are bound to its client once. The stock wrapper builds a new
+    ``functools.partial`` on every attribute access (~3 us; worlds, sensing and grasping make dozens a tick)."""
+
+    def __getattr__(self, name: str) -> Any:
+        attribute = super().__getattr__(name)
+        if isinstance(attribute, functools.partial):
+            self.__dict__[name] = attribute  # later look-ups find it without __getattr__
+        return attribute
+
+    def disconnect(self) -> None:
+        """Disconnect and forget the bound functions: a later call raises, as with the stock wrapper, instead of
+        reaching a client PyBullet may have given the same id since."""
+        client, self._client = self._client, -1
+        for name in [k for k, v in self.__dict__.items() if isinstance(v, functools.partial)]:
+            del self.__dict__[name]
+        pybullet.disconnect(physicsClientId=client)
+
+
 class Sim:
     """A PyBullet client holding the arm (fixed base) with the default joint motors disabled.
 
@@ -41,7 +62,7 @@ class Sim:
                  num_substeps: int = 0) -> None:
         self.robot = robot
         self.dt_s = physics_dt_s
-        self.client = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        self.client = CachedClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         c = self.client
         c.setAdditionalSearchPath(pybullet_data.getDataPath())
         c.setGravity(0, 0, -9.81)
@@ -106,17 +127,16 @@ class Sim:
 
     def joint_state(self) -> JointState:
         """Measured chain state from the simulator (the ground truth; controllers see encoders)."""
-        q, qd, _, _ = zip(*pybullet.getJointStates(self.arm_id, self.full_ids, physicsClientId=self._cid),
-                          strict=True)
-        q, qd, chain = np.array(q), np.array(qd), self.chain_in_full
+        q, qd = self.full_state()
+        chain = self.chain_in_full
         fingers = float(np.mean(q[self.fingers_in_full])) if self.fingers_in_full.size else 0.0
         return JointState(q[chain], qd[chain], fingers)
 
     def full_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Positions and speeds of every movable joint in pinocchio's full-model order, shapes (nq,)."""
-        q, qd, _, _ = zip(*pybullet.getJointStates(self.arm_id, self.full_ids, physicsClientId=self._cid),
-                          strict=True)
-        return np.array(q), np.array(qd)
+        states = pybullet.getJointStates(self.arm_id, self.full_ids, physicsClientId=self._cid)  # one call
+        n = len(states)  # fromiter over the rows: ~3 us cheaper than zip(*) and np.array per physics step
+        return np.fromiter((s[0] for s in states), float, n), np.fromiter((s[1] for s in states), float, n)
 
     def set_full_torques(self, tau: np.ndarray) -> None:
         """Apply efforts [N m or N] to every movable joint, pinocchio's full-model order (nq,)."""
