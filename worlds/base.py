@@ -14,6 +14,9 @@ Contract, checked by :func:`worlds.conformance.check_world` (run over every regi
    (:class:`WorldBody`: name, PyBullet body and link, primitive shapes, graspable or not).
 7. ``camera_target()`` (optional) is the point [m] the operator's cameras look at (None: below and ahead of
    the tool's home position).
+8. ``keep_out()``, ``guide()`` and ``proximity()`` (optional) declare the operator aids' geometry
+   (:mod:`app.core.aids`, docs/operator-aids.md): zones the tool and the held object may not enter (the floor by
+   default), the guidance fixture's axis (none by default) and the proximity slow-down distances.
 
 A world that needs other Bullet settings (sub-steps for stiff contact stacks, solver iterations) sets them in
 ``build`` with ``sim.client.setPhysicsEngineParameter(numSubSteps=..., numSolverIterations=...)``.
@@ -28,10 +31,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from app.core.aids import GuideAxis, KeepOutPlane, KeepOutZone, ProximityDistances
 from app.core.observation import Waypoint
 from app.robot.physics import Sim
 from app.robot.robot_model import Pose
 from worlds.primitives import Shape
+
+FLOOR_ZONE = KeepOutPlane("floor", (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
 
 
 @dataclass(frozen=True)
@@ -99,6 +105,18 @@ class World(ABC):
     def camera_target(self) -> np.ndarray | None:
         """The world point [m] (3,) the cameras should look at; None (the default): the rig's own choice."""
         return None
+
+    def keep_out(self) -> tuple[KeepOutZone, ...]:
+        """Zones the tool and the held object may not enter (``--aids keepout``); by default the floor."""
+        return (FLOOR_ZONE,)
+
+    def guide(self) -> GuideAxis | None:
+        """The guidance fixture's axis and capture region (``--aids fixture``); None (the default): no fixture."""
+        return None
+
+    def proximity(self) -> ProximityDistances:
+        """The proximity slow-down's distances (``--aids proximity``); by default 0.40 m and 0.05 m."""
+        return ProximityDistances()
 
 
 @dataclass(frozen=True)

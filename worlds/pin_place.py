@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet
 
+from app.core.aids import GuideAxis, KeepOutPlane, KeepOutZone, ProximityDistances
 from app.core.command import Gripper
 from app.core.errors import ConfigError
 from app.core.observation import Waypoint
@@ -238,6 +239,24 @@ class PinPlaceWorld(World):
     def bodies(self) -> list[WorldBody]:
         out = [WorldBody(name, body, -1, tuple(shapes), static=True) for name, (body, shapes) in self.static.items()]
         return [*out, WorldBody("pin", self.pin, -1, tuple(self.pin_shapes), graspable=True)]
+
+    # -- operator aids (docs/operator-aids.md) --------------------------------------------------------------
+    def keep_out(self) -> tuple[KeepOutZone, ...]:
+        """The floor and the wall's face (the pin's nose stops 0.10 m short of it when placed)."""
+        return (*super().keep_out(), KeepOutPlane("wall", (0.0, self.wall_y, 0.0), (0.0, -1.0, 0.0)))
+
+    def guide(self) -> GuideAxis:
+        """The holes' axis, for the tool point: the gripped pin's tip runs 0.47 m ahead of it, so the region
+        reaches from the tip 0.25 m before the front plate to the tool point at the mouth, 4 cm around the axis."""
+        tool_from_tip = self.config.pin_length_m - GRASP_FROM_TAIL_M  # [m]
+        hx, hz = HOLE_AXIS
+        return GuideAxis("clevis holes", (hx, FRONT_Y, hz), (0.0, 1.0, 0.0), capture_radius_m=0.04,
+                         start_m=-(tool_from_tip + 0.25), end_m=0.0)
+
+    def proximity(self) -> ProximityDistances:
+        """Slow down from 0.25 m, stop 2 cm from the wall and the floor; the clevis (the fixture steers the pin
+        into it) and the platform (the gripper reaches around the pin on it) are not watched."""
+        return ProximityDistances(slow_down_m=0.25, stop_m=0.02, ignore=("clevis", "platform"))
 
 
 def _create(args: argparse.Namespace | None = None) -> PinPlaceWorld:
