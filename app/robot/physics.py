@@ -17,6 +17,26 @@ from app.core.errors import ModelError
 from app.robot.robot_model import RobotModel
 
 
+@dataclass(frozen=True, eq=False)
+class ClosestPoint:
+    """The nearest points of two bodies within a query distance (``Sim.closest_points``).
+
+    Attributes:
+        body_a, link_a: the queried body (the arm, or an object it holds) and its link (-1: the base).
+        body_b, link_b: the other body and its link.
+        distance_m: their distance [m] (negative: penetration).
+        position_a: the point on A in the world [m] (3,); normal: unit vector (3,) from B toward A.
+    """
+
+    body_a: int
+    link_a: int
+    body_b: int
+    link_b: int
+    distance_m: float
+    position_a: np.ndarray
+    normal: np.ndarray
+
+
 @dataclass(frozen=True)
 class JointState:
     """Measured chain state: angles [rad] (n,), speeds [rad/s] (n,), and the mean finger travel [m] from the
@@ -72,6 +92,7 @@ class Sim:
             c.setJointMotorControl2(self.arm_id, i, pybullet.VELOCITY_CONTROL, force=0.0)
         self._cid = c._client  # hot-path calls go straight to pybullet (BulletClient's wrapper costs ~3 us)
         self._contacts: tuple | None = None  # arm contact points of the current step (see arm_contact_points)
+        self._moving: frozenset[int] | None = None  # see moving_links
         self.time_s = 0.0
 
     def _find_fingers(self, index: dict[str, int], chain: set[str]) -> list[str]:
@@ -136,6 +157,48 @@ class Sim:
         if self._contacts is None:
             self._contacts = pybullet.getContactPoints(bodyA=self.arm_id, physicsClientId=self._cid)
         return self._contacts
+
+    def moving_links(self) -> frozenset[int]:
+        """The arm's link indices that a chain joint moves (links fixed to the base, and the base, excluded)."""
+        if self._moving is None:
+            c, chain = self.client, set(self.joint_ids)
+            parents = {i: c.getJointInfo(self.arm_id, i)[16] for i in range(c.getNumJoints(self.arm_id))}
+
+            def moved(link: int) -> bool:
+                while link != -1:
+                    if link in chain:
+                        return True
+                    link = parents[link]
+                return False
+
+            self._moving = frozenset(i for i in parents if moved(i))
+        return self._moving
+
+    def closest_points(self, body_a: int, others: list[int], max_distance_m: float) -> list[ClosestPoint]:
+        """Per other body, the nearest point pair between ``body_a`` and it within ``max_distance_m`` [m]
+        (PyBullet's closest-point query; for the arm, only the links a chain joint moves), nearest first."""
+        links = self.moving_links() if body_a == self.arm_id else None
+        out = []
+        for other in others:
+            best = None
+            for p in pybullet.getClosestPoints(body_a, other, max_distance_m, physicsClientId=self._cid):
+                if links is not None and p[3] not in links:
+                    continue
+                if best is None or p[8] < best[8]:
+                    best = p
+            if best is not None:
+                out.append(ClosestPoint(body_a, best[3], best[2], best[4], float(best[8]), np.array(best[5]),
+                                        np.array(best[7])))
+        return sorted(out, key=lambda cp: cp.distance_m)
+
+    def body_pose(self, body: int, link: int = -1) -> tuple[np.ndarray, np.ndarray]:
+        """A body's (or link's centre-of-mass frame's) position [m] (3,) and rotation (3, 3) now."""
+        if link < 0:
+            position, quat = pybullet.getBasePositionAndOrientation(body, physicsClientId=self._cid)
+        else:
+            position, quat = pybullet.getLinkState(body, link, computeForwardKinematics=1,
+                                                   physicsClientId=self._cid)[:2]
+        return np.array(position), np.array(pybullet.getMatrixFromQuaternion(quat)).reshape(3, 3)
 
     def step(self) -> None:
         """Advance the world by one physics step."""

@@ -128,6 +128,16 @@ class RobotModel:
         m = self.data.oMf[self.tool_frame]
         return Pose(m.translation.copy(), m.rotation.copy()), jac
 
+    def point_jacobian(self, q: np.ndarray, link: str, point: np.ndarray) -> np.ndarray:
+        """Linear-velocity Jacobian (3, n) in world axes of the world ``point`` [m] (3,) carried by URDF link
+        ``link`` at joint vector ``q`` (n,) [rad]; ModelError for a link the model does not have."""
+        if not self.model.existFrame(link):
+            raise ModelError(f"link {link!r} is not in {self.urdf_path.name}")
+        frame = self.model.getFrameId(link)
+        jac = pin.computeFrameJacobian(self.model, self.data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+        r = np.asarray(point, dtype=float) - self.data.oMf[frame].translation
+        return jac[:3] - pin.skew(r) @ jac[3:]
+
     def random_q(self, rng: np.random.Generator, margin: float = 0.0) -> np.ndarray:
         """A uniformly random joint vector (n,) at least ``margin`` [rad] inside every limit."""
         return rng.uniform(self.lower + margin, self.upper - margin)
