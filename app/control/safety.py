@@ -103,7 +103,7 @@ class SafetyLayer:
         if qd.shape != q.shape or not np.all(np.isfinite(qd)):
             return self._nonfinite(q, f"resolver {resolver.name!r} returned {qd!r}", sigma, manip), -1
         acted: list[tuple[str, float]] = []
-        low, high = self._bounds(q, dt)
+        low, high = self.bounds(q, dt)
         over = (qd > high) | (qd < low)
         if np.any(over):
             qd, unserved = self._reresolve(qd, over, low, high, jac)
@@ -131,7 +131,7 @@ class SafetyLayer:
         if qd.shape != q.shape or not np.all(np.isfinite(qd)):
             return self._nonfinite(q, f"joint command {qd!r} is not finite", sigma, manip)
         acted: list[tuple[str, float]] = []
-        low, high = self._bounds(q, dt_s)
+        low, high = self.bounds(q, dt_s)
         clipped = np.clip(qd, low, high)
         if np.any(clipped != qd):
             removed = float(np.max(np.abs(qd - clipped) / self.velocity_limit))
@@ -140,7 +140,7 @@ class SafetyLayer:
         return _result(self._velocity(qd, acted), acted, sigma, manip)
 
     # -- limiters ------------------------------------------------------------------------------------------
-    def _bounds(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Joint velocity interval [low, high] (n,) [rad/s] that keeps q + qd dt inside the margins (contains 0)."""
         low = np.minimum((self.lower + self.margin_rad - q) / dt, 0.0)
         high = np.maximum((self.upper - self.margin_rad - q) / dt, 0.0)
