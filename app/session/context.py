@@ -9,10 +9,11 @@ everything computed from it once per tick, so later stages read one value instea
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from app.control.aids import AidResult
 from app.control.safety import SafetyResult
 from app.core.command import OperatorCommand
 from app.core.config import SessionConfig
@@ -65,11 +66,13 @@ class ConsoleAccess:
         keys: pygame key names the driver wants to see held ("space", "up", "w", ...).
         on_keys: called with the subset of ``keys`` held now.
         attach_surface: draws the driver's own strip into a surface of the console; None: the driver draws none.
+        toggle_aid: switches a twist aid on or off by name (the console's aid keys; docs/operator-aids.md).
     """
 
     keys: tuple[str, ...] = ()
     on_keys: Callable[[frozenset[str]], None] = lambda pressed: None
     attach_surface: Callable[[object], None] | None = None
+    toggle_aid: Callable[[str], None] = lambda name: None
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,6 +128,9 @@ class TickContext:
         feedback: what the loop sent the driver this tick (lights, limiter, contact, ...).
         sink: where to log.
         request_stop: ends the session after this tick, ``request_stop(reason)``.
+        aids: what the twist aids did this tick (docs/operator-aids.md).
+        operator_command: the newest command the operator's device sent, before any injected link (None: no
+            link; the loop acts on it at once, so ``command`` is it).
     """
 
     time_s: float
@@ -143,3 +149,5 @@ class TickContext:
     feedback: Feedback
     sink: TelemetrySink
     request_stop: Callable[[str], None]
+    aids: AidResult = field(default_factory=lambda: AidResult(np.zeros(6)))
+    operator_command: OperatorCommand | None = None

@@ -49,6 +49,7 @@ class InjectedDriver(Driver):
         self._queue: list[tuple[float, int, OperatorCommand]] = []  # (arrival [s], sequence, command)
         self._sent = 0
         self._delivered = -1
+        self.newest: OperatorCommand | None = None  # the newest command the inner driver sent (not yet delayed)
         self.counts = {"sent": 0, "lost": 0, "overtaken": 0, "delivered": 0}
 
     # -- the Driver contract, forwarded ---------------------------------------------------------------------
@@ -87,6 +88,7 @@ class InjectedDriver(Driver):
     def poll(self, now_s: float, obs: Observation | None) -> OperatorCommand | None:
         cmd = self.inner.poll(now_s, obs)
         if cmd is not None:
+            self.newest = cmd
             self.counts["sent"] += 1
             if self.loss and self._rng.random() < self.loss:
                 self.counts["lost"] += 1

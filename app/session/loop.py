@@ -1,4 +1,4 @@
-"""The one loop owner: poll driver -> OperatorCommand -> resolver + safety -> actuator -> physics -> sensing
+"""The one loop owner: poll driver -> OperatorCommand -> aids, resolver + safety -> actuator -> physics -> sensing
 (task stage) -> status lights and driver feedback -> hooks -> telemetry, once per control tick. Only this module
 advances time.
 
@@ -15,7 +15,8 @@ import numpy as np
 
 from app.actuation.actuators import ACTUATORS, Actuator, JointCommand
 from app.control.resolvers import make_resolver
-from app.control.safety import SafetyLayer, SafetyResult
+from app.control.safety import SafetyResult
+from app.core.aids_config import AidsConfig
 from app.core.command import Gripper, Mode, OperatorCommand, stop_command
 from app.core.config import SessionConfig
 from app.core.errors import CommandError
@@ -24,18 +25,20 @@ from app.core.observation import Observation
 from app.recording.recorder import Recorder
 from app.robot.physics import Sim
 from app.robot.robot_model import RobotModel
+from app.session.aids import AidStage
 from app.session.context import ConsoleAccess, Event, KinematicState, SessionInfo, TickContext
 from app.session.gate import CommandGate
 from app.session.hooks import SessionHook
 from app.session.injection import InjectedDriver, inject
 from app.session.lights import LightsConfig, StatusLights
 from app.session.metrics import SessionMetrics
+from app.session.pedal import with_pedal
 from app.session.progress import ProgressBar
 from app.session.schema import latency_scalars, loop_scalars, prefixed
 from app.session.task import TaskMonitor, TaskTick
 from app.session.telemetry import NullSink, RecordingSink
 from app.session.timing import CycleTimer
-from app.session.twist import resolve
+from app.session.twist import make_safety, resolve
 from drivers import get_driver_plugin
 from drivers.base import ConsoleAttachable, Driver, DriverContext, Health
 from worlds import get_world_plugin
@@ -54,9 +57,10 @@ class Session:
         lights: status light thresholds (None: the defaults).
 
     Attributes:
-        device: the operator's own driver; link: the injected link around it (None: no ``--inject-*``);
-            driver: what the loop polls (the link, else the device).
-        task: the task stage; lights: the status lights; gate: the input gate (its counters).
+        device: the operator's own driver; operator: it with any ``--pedal`` dead-man (else the device);
+            link: the injected link around that (None: no ``--inject-*``); driver: what the loop polls (the
+            link, else the operator).
+        task: the task stage; aids: the aid stage; lights: the status lights; gate: the input gate (its counters).
         observation, kinematics, task_tick: the state after the last tick; time_s: the loop time [s].
     """
 
@@ -89,13 +93,12 @@ class Session:
         ctx = DriverContext(tuple(robot.joint_names), robot.lower, robot.upper, robot.home,
                             tuple(self.plan), cfg.extra)
         self.device = driver or get_driver_plugin(cfg.driver).create(ctx)  # the operator's own driver
-        self.link: InjectedDriver | None = inject(self.device, cfg)  # latency/loss injection, before connect
-        self.driver: Driver = self.link or self.device  # what the loop polls
+        aid_config = AidsConfig.from_args(cfg.extra)
+        self.operator: Driver = with_pedal(self.device, aid_config) or self.device  # a second-device dead-man
+        self.link: InjectedDriver | None = inject(self.operator, cfg)  # latency/loss injection, before connect
+        self.driver: Driver = self.link or self.operator  # what the loop polls
         self.resolver = make_resolver(cfg.resolver)
-        self.safety = SafetyLayer(robot.lower, robot.upper, robot.velocity_limit,
-                                  margin_rad=getattr(cfg.extra, "limit_margin", 0.01),
-                                  sigma_slow=getattr(cfg.extra, "sigma_slow", 0.05),
-                                  sigma_stop=getattr(cfg.extra, "sigma_stop", 0.01))
+        self.safety = make_safety(robot, cfg)
         self.actuator: Actuator = ACTUATORS.get(cfg.actuators)(cfg)
         self.actuator.attach(self.sim)
         self._n_locked = max(1, robot.n - 6)  # redundant joints the seed resolver locks
@@ -114,6 +117,8 @@ class Session:
         self.gate = CommandGate(self.driver, round(cfg.loop_hz / cfg.poll_hz), self.event)
         self.task = TaskMonitor.from_args(self.world, cfg.extra)  # grasping, task status and metrics
         self.task_tick: TaskTick = self.task.start(self.sim, self.sink, self.event)
+        self.aids = AidStage(aid_config, self.world, self.sim, robot, self.task.bodies, self.event,
+                             cfg.max_linear_mps, cfg.max_angular_radps, cfg.loop_dt_s)
         self.kinematics = self._kinematics()
         self.observation = self._observe(SafetyResult(np.zeros(robot.n)))
         self.lights = StatusLights(lights, robot.joint_names, robot.lower, robot.upper, cfg.loop_dt_s,
@@ -130,11 +135,11 @@ class Session:
 
     def _console_access(self) -> ConsoleAccess:
         attach = self.device.attach_surface if isinstance(self.device, ConsoleAttachable) else None
-        return ConsoleAccess(tuple(self.device.console_keys), self._console_keys, attach)
+        return ConsoleAccess(tuple(self.operator.console_keys), self._console_keys, attach, self.aids.toggle)
 
     def _console_keys(self, pressed: frozenset[str]) -> None:
         try:
-            self.device.on_console_keys(pressed)
+            self.operator.on_console_keys(pressed)
         except Exception as exc:  # a faulty driver never stops the loop
             self.gate.fault(exc)
 
@@ -162,9 +167,10 @@ class Session:
             cmd = self.gate.command(self._tick, self.time_s, self.observation)
         with timer.section("resolve"):
             kin = self.kinematics
+            self.aids.idle()
             try:
                 result, candidate, dx = resolve(cmd, kin.q_measured, self.observation.tool_rotation, kin.jacobian,
-                                                self.robot, self.resolver, self.safety, cfg)
+                                                self.robot, self.resolver, self.safety, cfg, self._shape)
             except CommandError as exc:  # a command that does not fit this arm
                 self.gate.reject(str(exc))
                 cmd = stop_command(self.time_s)
@@ -175,6 +181,7 @@ class Session:
                 if result.limiter:
                     self.event("limiter", f"{result.limiter} limiter acts (severity {result.severity:.2f})")
                 self._last_limiter = result.limiter
+            result = self.aids.smooth(result, cmd.enable, kin.q_measured, self.safety)
         with timer.section("actuate"):
             target = None if cmd.mode is not Mode.JOINT_POSITION or not cmd.enable else np.array(cmd.joint_targets)
             self.actuator.command(JointCommand(result.qd, target, GRIPPER_SPEED[cmd.gripper]))
@@ -198,7 +205,8 @@ class Session:
             events, self._pending = tuple(self._pending), []
             ctx = TickContext(self.time_s, self._tick - 1, cfg.loop_dt_s, cmd, dx, result, candidate,
                               self.observation, kin, events, self.task_tick.status, latency, health,
-                              self._feedback(cmd, result, health, events), self.sink, self.request_stop)
+                              self._feedback(cmd, result, health, events), self.sink, self.request_stop,
+                              self.aids.last, None if self.link is None else self.link.newest)
             for hook in self.hooks:
                 hook.after_tick(ctx)
         with timer.section("record"):
@@ -208,6 +216,10 @@ class Session:
                 self._record(ctx)
         timer.end_tick()
         return self.observation
+
+    def _shape(self, twist: np.ndarray) -> np.ndarray:
+        """The aid stage on this tick's world twist (6,) (twist mode, dead-man held)."""
+        return self.aids.shape(twist, self.kinematics, self.task_tick.held)
 
     def _feedback(self, cmd: OperatorCommand, result: SafetyResult, health: Health,
                   events: tuple[Event, ...]) -> Feedback:
@@ -239,6 +251,7 @@ class Session:
         values.update(prefixed(f"/input/{name}", self.driver.raw_state()))
         values.update(latency_scalars(self.gate.input_latency_s, ctx.latency_s))
         values.update(prefixed(f"/telemetry/driver/{name}", self.driver.counters()))
+        values.update(self.aids.scalars())
         self.sink.scalars(values)
         self.sink.end_tick(self.time_s, ctx.kinematics.q_true, ctx.kinematics.finger_travel_m)
 
@@ -252,6 +265,7 @@ class Session:
         self.sim.reset_arm(self.robot.validate_q(q, "teleport target"), self.sim.joint_state().finger_travel_m)
         self.actuator.attach(self.sim)
         self.resolver.reset()
+        self.aids.reset()
         self.kinematics = self._kinematics()
         self.observation = self._observe(SafetyResult(np.zeros(self.robot.n)))
         return self.observation
@@ -270,7 +284,7 @@ class Session:
 
     def summary(self, wall_time_s: float = 0.0, end_reason: str = "") -> dict[str, Any]:
         """The metrics dictionary (``--metrics-out``) as of now."""
-        parts: list[dict[str, Any]] = [self.task.metrics(), self.lights.metrics()]
+        parts: list[dict[str, Any]] = [self.task.metrics(), self.lights.metrics(), self.aids.metrics()]
         counters = self.driver.counters()
         if counters:
             parts.append({"driver_counters": dict(counters)})

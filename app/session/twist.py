@@ -4,10 +4,13 @@ A twist command is scaled to physical units (``OperatorCommand.physical_twist``)
 into world axes when it is given in the tool frame, solved by the redundancy resolver and limited by the
 safety layer. A joint jog scales each joint's speed limit; a joint-position command servos toward its
 targets at ``POSITION_GAIN`` within the speed limits. A disabled command asks for zero. Every path ends in
-the safety layer.
+the safety layer. In twist mode an optional ``shape`` (the loop's aid stage, app/session/aids.py) reshapes the
+world twist before the resolver solves it.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -21,6 +24,14 @@ from app.robot.robot_model import RobotModel
 POSITION_GAIN = 5.0  # [1/s] joint-position mode servo for the velocity interface: qd = gain * (target - q)
 
 
+def make_safety(robot: RobotModel, cfg: SessionConfig) -> SafetyLayer:
+    """The session's safety layer for ``robot`` (margin and singularity thresholds from the flags)."""
+    return SafetyLayer(robot.lower, robot.upper, robot.velocity_limit,
+                       margin_rad=getattr(cfg.extra, "limit_margin", 0.01),
+                       sigma_slow=getattr(cfg.extra, "sigma_slow", 0.05),
+                       sigma_stop=getattr(cfg.extra, "sigma_stop", 0.01))
+
+
 def per_joint(values: tuple[float, ...] | None, what: str, n: int) -> np.ndarray:
     """``values`` as an (n,) array; CommandError when the command does not have one value per joint."""
     arr = np.asarray(values, dtype=float)
@@ -30,9 +41,11 @@ def per_joint(values: tuple[float, ...] | None, what: str, n: int) -> np.ndarray
 
 
 def resolve(cmd: OperatorCommand, q: np.ndarray, rotation: np.ndarray, jac: np.ndarray, robot: RobotModel,
-            resolver: Resolver, safety: SafetyLayer, cfg: SessionConfig) -> tuple[SafetyResult, int, np.ndarray]:
+            resolver: Resolver, safety: SafetyLayer, cfg: SessionConfig,
+            shape: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[SafetyResult, int, np.ndarray]:
     """Joint velocities for ``cmd`` at joint angles ``q`` [rad] (n,), tool ``rotation`` (3, 3) and Jacobian
-    ``jac`` (6, n); returns (safety result, resolver candidate or -1, commanded world twist (6,))."""
+    ``jac`` (6, n); returns (safety result, resolver candidate or -1, commanded world twist (6,), after
+    ``shape``)."""
     dt = cfg.loop_dt_s
     zero_twist = np.zeros(6)
     if not cmd.enable:
@@ -41,6 +54,8 @@ def resolve(cmd: OperatorCommand, q: np.ndarray, rotation: np.ndarray, jac: np.n
         dx = cmd.physical_twist(cfg.max_linear_mps, cfg.max_angular_radps)
         if cmd.frame is Frame.TOOL:  # tool-frame twist -> world axes
             dx = np.concatenate([rotation @ dx[:3], rotation @ dx[3:]])
+        if shape is not None:
+            dx = shape(dx)
         problem = ResolverInput(jac, dx, q, robot.lower, robot.upper, robot.velocity_limit, dt)
         result, candidate = safety.resolve(resolver, problem)
         return result, candidate, dx

@@ -10,7 +10,8 @@ count as one session when they share a stem (``X.rrd`` with ``X.json``, ``X_metr
   orientation they integrate to, per axis, over time (the seed's Illustrations 23 and 24).
 
 Values missing from a metrics file are computed from the recording where it has them (tool path, limiter
-time, tracking, latency) and shown as "-" otherwise.
+time, tracking, aid time, latency) and shown as "-" otherwise. The ``aids`` column names the operator aids a
+session ran with (docs/operator-aids.md), so runs with and without an aid compare side by side.
 """
 
 from __future__ import annotations
@@ -31,10 +32,12 @@ COLUMNS: tuple[tuple[str, str], ...] = (  # (key, header)
     ("controller", "controller"), ("actuators", "actuators"), ("success", "success"),
     ("completion_time_s", "completion time [s]"), ("tool_path_m", "tool path [m]"), ("collisions", "collisions"),
     ("limiter_time_s", "limiter time [s]"), ("tracking_cosine", "twist tracking (mean cos)"),
-    ("off_axis_ratio", "off-axis ratio"), ("latency_ms", "input-to-valve latency [ms]"),
+    ("off_axis_ratio", "off-axis ratio"), ("aids", "aids"), ("aid_time_s", "aid time [s]"),
+    ("latency_ms", "input-to-valve latency [ms]"),
 )
 SERIES = ("/telemetry/command/twist", "/telemetry/tool/twist", "/telemetry/tool/pose",
-          "/telemetry/resolver/limiter", "/telemetry/latency/input_to_valve_s", "/telemetry/command/enable")
+          "/telemetry/resolver/limiter", "/telemetry/latency/input_to_valve_s", "/telemetry/command/enable",
+          "/telemetry/aids/severity")
 
 
 def read_series(rrd: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -81,12 +84,15 @@ def _row_from_metrics(m: dict[str, Any]) -> dict[str, Any]:
     latency = m.get("input_to_valve_latency_s") or {}
     dt = m["sim_time_s"] / m["control_ticks"] if m.get("control_ticks") else None
     limiter = sum((m.get("limiter_ticks") or {}).values()) * dt if dt else None
+    aids = m.get("aids") or {}
     return {"driver": m.get("driver"), "world": m.get("world"), "resolver": m.get("resolver"),
             "controller": m.get("controller"), "actuators": m.get("actuators"), "success": m.get("success"),
             "completion_time_s": m.get("completion_time_s"), "tool_path_m": m.get("tool_path_m"),
             "collisions": m.get("collisions"), "limiter_time_s": limiter, "tracking_cosine": track.get("mean_cosine"),
             "off_axis_ratio": track.get("off_axis_ratio"),
-            "latency_ms": 1e3 * latency["mean"] if latency.get("mean") is not None else None}
+            "latency_ms": 1e3 * latency["mean"] if latency.get("mean") is not None else None,
+            "aids": "+".join(aids.get("enabled") or []) or "none" if "aids" in m else None,
+            "aid_time_s": sum((aids.get("acted_ticks") or {}).values()) * dt if dt and "aids" in m else None}
 
 
 def _row_from_series(series: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict[str, Any]:
@@ -107,6 +113,9 @@ def _row_from_series(series: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict[s
             cos = np.sum(c[moving] * a[moving], axis=1) / np.linalg.norm(c[moving], axis=1) / np.linalg.norm(
                 a[moving], axis=1)
             row["tracking_cosine"] = float(np.mean(cos))
+    if "/telemetry/aids/severity" in series:
+        t, v = series["/telemetry/aids/severity"]
+        row["aid_time_s"] = float(np.sum(np.any(v > 0, axis=1)) * np.median(np.diff(t))) if t.size > 1 else 0.0
     if "/telemetry/latency/input_to_valve_s" in series and "/telemetry/command/enable" in series:
         lat, en = series["/telemetry/latency/input_to_valve_s"][1][:, 0], series["/telemetry/command/enable"][1][:, 0]
         n = min(len(lat), len(en))
