@@ -12,6 +12,10 @@ app that streams only its orientation) gets, every tick, the subset of those key
 (tracked from the key events, so nothing stays held when the window loses focus). A driver that reads the
 pygame event queue itself (the keyboard driver) declares none, and then the console leaves key events queued.
 
+Operator aids (docs/operator-aids.md) come from two modules this one calls: :mod:`app.operator.aid_view` (the
+ghost arm over the camera tiles, the aids' status line, the V key toggling the fixture) and
+:mod:`app.operator.stereo_view` (a stereo pair side by side or as an anaglyph).
+
 The window redraws at ``refresh_hz`` (not every tick) so it costs the loop little; closing it ends the
 session cleanly (``request_stop``). Headless sessions build no console: the same state is in the recording.
 """
@@ -25,9 +29,12 @@ import numpy as np
 
 from app.core.errors import ConfigError
 from app.core.feedback import LightState
+from app.operator.aid_view import AidPanel
 from app.operator.cameras.hook import CameraHook
+from app.operator.stereo_view import StereoView
 from app.session.context import SessionInfo, TickContext
 from app.session.hooks import SessionHook
+from app.session.predict import PredictiveDisplay
 
 BG, FG, DIM, WARN = (22, 24, 30), (230, 230, 230), (90, 95, 105), (230, 60, 50)
 TILE = (320, 240)  # [px] camera tile size on screen
@@ -41,10 +48,12 @@ class ConsoleHook(SessionHook):
         cameras: the session's camera hook (None: no camera views).
         refresh_hz: redraw rate [Hz] of wall time (interactive sessions run in real time).
         warn_fraction: a joint closer than this fraction of its range to a limit is drawn red.
+        ghost: the predictive display to draw (None: none); stereo_view: how a stereo pair is shown.
     """
 
     def __init__(self, cameras: CameraHook | None = None, refresh_hz: float = 15.0,
-                 warn_fraction: float = 0.1) -> None:
+                 warn_fraction: float = 0.1, ghost: PredictiveDisplay | None = None,
+                 stereo_view: str = "side-by-side") -> None:
         if not refresh_hz > 0 or not 0 < warn_fraction < 0.5:
             raise ConfigError(f"console: need refresh_hz > 0 [Hz] and 0 < warn_fraction < 0.5, got {refresh_hz}, "
                               f"{warn_fraction}")
@@ -52,6 +61,7 @@ class ConsoleHook(SessionHook):
         self.every_s, self.warn_fraction = 1.0 / refresh_hz, warn_fraction
         self.redraws = 0
         self.held: frozenset[str] = frozenset()  # console keys held now
+        self.aids, self.stereo = AidPanel(ghost), StereoView(stereo_view)
         self._pg = None
 
     def on_start(self, info: SessionInfo) -> None:
@@ -79,6 +89,7 @@ class ConsoleHook(SessionHook):
         if console.attach_surface is not None:
             console.attach_surface(self.screen.subsurface((0, height - DRIVER_STRIP_H, width, DRIVER_STRIP_H)))
         self._keys, self._on_keys = frozenset(console.keys), console.on_keys
+        self.aids.start(console.toggle_aid)
         self._tick: TickContext | None = None
 
     def after_tick(self, ctx: TickContext) -> None:
@@ -88,6 +99,7 @@ class ConsoleHook(SessionHook):
         if self._keys:
             self._read_keys()
             self._on_keys(self.held)
+        self.aids.keys(self.aids.held_keys(pg))
         self._tick = ctx
         if ctx.time_s - self._last_draw_s >= self.every_s - 1e-9:
             self._last_draw_s = ctx.time_s
@@ -117,7 +129,11 @@ class ConsoleHook(SessionHook):
 
     def _camera_tiles(self) -> None:
         pg = self._pg
-        for i, name in enumerate(self.cameras.settings.names if self.cameras is not None else ()):
+        names = self.cameras.settings.names if self.cameras is not None else ()
+        stereo = self.stereo.draw(pg, self.screen, names, self.cameras.latest, TILE) if names else ()
+        for i, name in enumerate(names):
+            if name in stereo:
+                continue
             rect = pg.Rect(i * TILE[0], 0, *TILE)
             shown = self.cameras.latest.get(name)
             if shown is None:
@@ -132,6 +148,7 @@ class ConsoleHook(SessionHook):
                 cached = (t, pg.transform.smoothscale(surf, TILE) if surf.get_size() != TILE else surf)
                 self._tiles[name] = cached
             self.screen.blit(cached[1], rect)
+            self.aids.draw_ghost(pg, self.screen, rect, self.cameras.views.get(name))
             self._text(f"{name}  {1e3 * (self._tick.time_s - t):.0f} ms old", (rect.x + 6, rect.y + 4))
 
     def _light(self, light: LightState, label: str, x: int, y: int) -> None:
@@ -171,6 +188,7 @@ class ConsoleHook(SessionHook):
                    f"{'   SUCCESS' if status.success else ''}   t = {tick.time_s:.1f} s", (x, y + 148))
         pg.draw.rect(self.screen, DIM, (x, y + 172, 300, 10), 1)
         pg.draw.rect(self.screen, (80, 160, 255), (x, y + 172, int(300 * np.clip(status.progress, 0, 1)), 10))
+        self._text(self.aids.status(tick), (x, y + 192))
         self._joint_bars(480, y)
         pg.display.flip()
         self.redraws += 1

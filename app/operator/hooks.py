@@ -3,7 +3,8 @@ session hooks they ask for (:func:`build_hooks`), in the order they must run.
 
 Order (the loop calls hooks in list order, after its own stages: task, status lights, driver feedback):
 review layout (and the live viewer, which must come before anything else is logged), the command log,
-cameras, the console (interactive only; it shows the cameras and lights), and the clean-stop hook last.
+cameras, the predictive display (``--aids predict``), the console (interactive only; it shows the cameras, the
+lights and the ghost arm), and the clean-stop hook last.
 The injected link (``--inject-*``) is no hook: the session puts it around the driver before connecting it.
 """
 
@@ -13,6 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from app.core import aids_config
 from app.core.command_log import default_log_path
 from app.core.config import SessionConfig
 from app.core.errors import ConfigError
@@ -22,12 +24,14 @@ from app.operator.review import ReviewHook, has_display
 from app.recording.repair import compact
 from app.session.command_log import CommandLogHook
 from app.session.hooks import SessionHook
+from app.session.predict import PredictiveDisplay
 from app.session.stop import StopHook
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Every feedback, review, injection and recording flag."""
+    """Every feedback, review, injection, recording and operator-aid flag."""
     cameras.add_arguments(parser)
+    aids_config.add_arguments(parser)
     g = parser.add_argument_group("operator console and review")
     g.add_argument("--no-console", action="store_true", help="interactive mode without the operator console window")
     g.add_argument("--console-hz", type=float, default=15.0, metavar="HZ", help="console redraw rate [Hz] (default 15)")
@@ -63,8 +67,13 @@ def build_hooks(cfg: SessionConfig) -> list[SessionHook]:
     camera_hook = cameras.CameraHook(camera_settings) if camera_settings is not None else None
     if camera_hook is not None:
         hooks.append(camera_hook)
+    aids = aids_config.AidsConfig.from_args(args)
+    ghost = PredictiveDisplay() if aids.on("predict") else None
+    if ghost is not None:
+        hooks.append(ghost)
     if not cfg.headless and not getattr(args, "no_console", False):
-        hooks.append(ConsoleHook(camera_hook, getattr(args, "console_hz", 15.0)))
+        hooks.append(ConsoleHook(camera_hook, getattr(args, "console_hz", 15.0), ghost=ghost,
+                                 stereo_view=aids.stereo_view))
     hooks.append(StopHook())
     return hooks
 

@@ -1,5 +1,5 @@
-"""Camera geometry: views (pose + intrinsics), mounts (fixed, on the tool, altitude-azimuth tracking) and the
-named cameras of the seed's configurations (section 4.5.3).
+"""Camera geometry: views (pose + intrinsics), mounts (fixed, on the tool, altitude-azimuth tracking, a stereo
+pair on the tracking head) and the named cameras of the seed's configurations (section 4.5.3).
 
 Camera axes follow OpenGL (and PyBullet): the rotation's columns are the camera's right, up and back
 directions in world axes; the camera looks along -back. Image pixels: u to the right, v down, origin at
@@ -146,6 +146,24 @@ class AltAzMount(Mount):
         return self.eye, look_rotation(np.array([ce * ca, ce * sa, se]), WORLD_UP)
 
 
+class StereoHeadMount(AltAzMount):
+    """One eye of a stereo pair on the altitude-azimuth head (the seed's "stereoscopic sensors on a movable
+    altitude-azimuth base"): the head turns about its pivot ``eye`` [m] exactly as :class:`AltAzMount` does, and the
+    eye sits ``side * baseline_m / 2`` along the head's right axis, looking parallel to the other eye. Both eyes of
+    a pair get the same inputs every tick, so their heads turn together like one rigid head."""
+
+    def __init__(self, eye: np.ndarray, side: float, baseline_m: float = 0.2, **head: float) -> None:
+        if side not in (-1.0, 1.0) or not baseline_m > 0:
+            raise ConfigError(f"stereo head: side must be -1 (left) or +1 (right) and baseline_m > 0 [m], got "
+                              f"{side}, {baseline_m}")
+        super().__init__(eye, **head)
+        self.offset_m = side * baseline_m / 2
+
+    def update(self, tool_position: np.ndarray, tool_rotation: np.ndarray, dt_s: float) -> Placement:
+        pivot, rotation = super().update(tool_position, tool_rotation, dt_s)
+        return pivot + self.offset_m * rotation[:, 0], rotation
+
+
 @dataclass(frozen=True)
 class RigGeometry:
     """Where the cameras go, derived from the arm: everything [m], shape (3,) unless noted.
@@ -196,9 +214,12 @@ CAMERAS: dict[str, CameraSpec] = {
     "left": CameraSpec("left", 55.0, 0.05, lambda g: FixedMount(_stereo_eye(g, -1.0), g.target)),
     "right": CameraSpec("right", 55.0, 0.05, lambda g: FixedMount(_stereo_eye(g, 1.0), g.target)),
     "track": CameraSpec("track", 40.0, 0.05, lambda g: AltAzMount(g.head_eye)),
+    "track_left": CameraSpec("track_left", 40.0, 0.05, lambda g: StereoHeadMount(g.head_eye, -1.0)),
+    "track_right": CameraSpec("track_right", 40.0, 0.05, lambda g: StereoHeadMount(g.head_eye, 1.0)),
 }
 PRESETS: dict[str, tuple[str, ...]] = {"head+tool": ("head", "tool"), "stereo": ("left", "right"),
-                                       "tracking": ("track", "tool"), "none": ()}
+                                       "tracking": ("track", "tool"),
+                                       "stereo-tracking": ("track_left", "track_right"), "none": ()}
 
 
 def parse_cameras(text: str) -> tuple[str, ...]:
