@@ -20,6 +20,7 @@ from app.core.errors import DriverError
 from app.core.observation import Observation
 from drivers.base import Driver, Health, HealthState
 from drivers.master_arm.calibration import Calibration, capture
+from drivers.master_arm.clutch import Clutch
 from drivers.master_arm.protocol import N_ENCODERS, Deframer, Frame, FrameError, decode_frame, word_angle_counts
 from drivers.master_arm.protocol import word_error as encoder_error
 
@@ -80,6 +81,7 @@ class MasterArmDriver(Driver):
         self._armed = False
         self._channels = np.zeros(0, dtype=int)  # encoder channels the calibration uses
         self._connected_t = -np.inf
+        self.clutch = Clutch(self.lower, self.upper)  # bit 2 of the buttons: drivers/master_arm/clutch.py
 
     # -- connection ---------------------------------------------------------------------------------------
     def connect(self) -> None:
@@ -249,8 +251,10 @@ class MasterArmDriver(Driver):
         actuate = self._last.actuate
         self._armed = self._armed or not actuate  # a fresh press is needed after connect or a fault
         enable = actuate and self._armed
-        targets = np.clip(self.calibration.targets(self._angles), self.lower, self.upper)  # (n,) [rad]
-        gripper = (Gripper.OPEN if self._last.tool else Gripper.CLOSE) if enable else Gripper.HOLD
+        targets = self.clutch.targets(np.clip(self.calibration.targets(self._angles), self.lower, self.upper),
+                                      self._last.buttons)  # (n,) [rad], frozen while the clutch is held
+        gripper = (Gripper.OPEN if self._last.tool else Gripper.CLOSE) if enable and not self.clutch.held \
+            else Gripper.HOLD
         stamp = now_s - (time.monotonic() - self._arrival_t)
         return OperatorCommand(timestamp_s=stamp, enable=enable, mode=Mode.JOINT_POSITION,
                                joint_targets=tuple(targets), gripper=gripper, source=self.name)
