@@ -276,7 +276,7 @@ def _rig(target: Driver | DriverRig | DriverPlugin | str, ctx: DriverContext) ->
             check_module(DRIVER_MODULES[target])
         target = get_driver_plugin(target)
     if isinstance(target, DriverPlugin):
-        target = target.create(ctx)
+        target = target.make(ctx)
     if not isinstance(target, Driver):
         raise ConformanceError(f"check_driver needs a Driver, a DriverRig, a DriverPlugin or a registered name, got "
                                f"{type(target).__name__}")

@@ -3,8 +3,6 @@ with ideal actuators (the aids are kinematic), plus their contracts and registry
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -25,7 +23,7 @@ from drivers.base import Driver, Health, HealthState
 from tests.conftest import ConstantDriver
 from worlds.base import WorldBody
 from worlds.empty import EmptyWorld
-from worlds.pin_place import PinPlaceWorld
+from worlds.pin_place.world import PinPlaceWorld
 from worlds.primitives import Shape, create_body
 
 
@@ -42,7 +40,7 @@ def reach(robot: RobotModel, position: np.ndarray, rotation: np.ndarray) -> np.n
 
 
 def _cfg(aids: str, world: str = "empty") -> SessionConfig:
-    return SessionConfig(world=world, actuators="ideal", duration_s=None, extra=argparse.Namespace(aids=aids))
+    return SessionConfig(world=world, actuators="ideal", duration_s=None, aids=AidsConfig(aids=aids))
 
 
 # -- guidance fixture ---------------------------------------------------------------------------------------

@@ -3,11 +3,10 @@ the console keys, ANDed with or replacing the driver's dead-man, with the fresh-
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 import pytest
 
+from app.core.aids_config import AidsConfig
 from app.core.config import SessionConfig
 from app.core.errors import ConfigError, DriverError
 from app.session.loop import Session
@@ -107,8 +106,7 @@ def test_a_key_pedal_comes_through_the_console_keys_and_faults_when_they_stop() 
 
 
 def test_a_session_moves_the_arm_only_while_the_pedal_is_pressed(pad) -> None:
-    extra = argparse.Namespace(pedal="joy:0:0", pedal_mode="and", pedal_watchdog=0.2)
-    cfg = SessionConfig(actuators="ideal", duration_s=None, extra=extra)
+    cfg = SessionConfig(actuators="ideal", duration_s=None, aids=AidsConfig(pedal="joy:0:0"))
     with Session(cfg, driver=ConstantDriver(enable=True, twist=TWIST)) as session:
         assert isinstance(session.operator, PedalDriver)
         start = session.observation.tool_position

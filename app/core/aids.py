@@ -79,6 +79,7 @@ class KeepOutBox:
 
 
 KeepOutZone = KeepOutPlane | KeepOutBox
+FLOOR_ZONE = KeepOutPlane("floor", (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))  # every world's default keep-out zone
 
 
 @dataclass(frozen=True)

@@ -1,13 +1,13 @@
-"""The operator aids' session settings (docs/operator-aids.md): which aids run, the output smoothing's limits,
-the second-device dead-man (foot pedal) and the console's stereo view. Validated at construction."""
+"""The operator aids' session settings (``SessionConfig.aids``; docs/operator-aids.md): which aids run, the output
+smoothing's limits, the second-device dead-man (foot pedal) and the console's stereo view. Each field declares its
+flag (:func:`~app.core.settings.setting`)."""
 
 from __future__ import annotations
 
-import argparse
-import math
 from dataclasses import dataclass
 
 from app.core.errors import ConfigError
+from app.core.settings import Settings, setting
 
 TWIST_AIDS = ("fixture", "proximity", "keepout")  # the command path's twist aids, in the order they run
 AID_NAMES = (*TWIST_AIDS, "predict", "smooth")  # everything --aids can switch on
@@ -28,71 +28,44 @@ def parse_aids(text: str) -> tuple[str, ...]:
 
 
 @dataclass(frozen=True)
-class AidsConfig:
+class AidsConfig(Settings):
     """Operator-aid settings.
 
     Attributes:
-        aids: aids switched on at the start (``--aids``, from :data:`AID_NAMES`); the twist aids can be toggled
-            live from the console.
-        smooth_accel_radps2, smooth_jerk_radps3: the jerk-limited output smoothing's per-joint acceleration
-            [rad/s^2] and jerk [rad/s^3] limits (``--aids smooth``).
-        pedal: the second-device dead-man, ``key:NAME`` (a pygame key name) or ``joy:INDEX:BUTTON``; "" none.
+        aids: aids switched on at the start, '+'-joined from :data:`AID_NAMES` or ``none`` (``names`` lists them);
+            the fixture can be toggled from the console.
+        smooth_accel_radps2, smooth_jerk_radps3: the output smoothing's per-joint limits [rad/s^2], [rad/s^3].
+        pedal: the second-device dead-man, ``key:NAME`` or ``joy:INDEX:BUTTON``; "" none.
         pedal_mode: ``and`` (the pedal and the driver's own dead-man) or ``replace`` (the pedal instead of it).
         pedal_watchdog_s: no motion once the pedal could not be read for this long [s].
-        stereo_view: how the console shows a stereo camera pair (``side-by-side`` or ``anaglyph``).
+        stereo_view: how the console shows a stereo camera pair.
     """
 
-    aids: tuple[str, ...] = ()
-    smooth_accel_radps2: float = 1.0
-    smooth_jerk_radps3: float = 8.0
-    pedal: str = ""
-    pedal_mode: str = "and"
-    pedal_watchdog_s: float = 0.2
-    stereo_view: str = "side-by-side"
+    TITLE = "operator aids (docs/operator-aids.md)"
+    aids: str = setting("none", "--aids", f"aids switched on, joined by '+' from: {', '.join(AID_NAMES)}; the "
+                        "console's V key toggles the fixture", metavar="LIST")
+    smooth_accel_radps2: float = setting(1.0, "--smooth-accel", "--aids smooth: joint acceleration limit",
+                                         unit="rad/s^2", gt=0, le=1000)
+    smooth_jerk_radps3: float = setting(8.0, "--smooth-jerk", "--aids smooth: joint jerk limit", unit="rad/s^3",
+                                        gt=0, le=100_000)
+    pedal: str = setting("", "--pedal", "a second dead-man: key:NAME (a key of the console window, e.g. key:f12) or "
+                         "joy:INDEX:BUTTON (a joystick button, e.g. joy:0:0)", metavar="SOURCE")
+    pedal_mode: str = setting("and", "--pedal-mode", "and: the pedal and the driver's dead-man; replace: the pedal "
+                              "instead", choices=PEDAL_MODES)
+    pedal_watchdog_s: float = setting(0.2, "--pedal-watchdog", "no motion after the pedal was unreadable this long",
+                                      unit="s", gt=0, le=10)
+    stereo_view: str = setting("side-by-side", "--stereo-view", "console view of a stereo camera pair (--cameras "
+                               "stereo-tracking or stereo)", choices=STEREO_VIEWS)
 
     def __post_init__(self) -> None:
-        parse_aids("+".join(self.aids))
-        for flag, value in (("--smooth-accel", self.smooth_accel_radps2), ("--smooth-jerk", self.smooth_jerk_radps3),
-                            ("--pedal-watchdog", self.pedal_watchdog_s)):
-            if not (math.isfinite(value) and value > 0):
-                raise ConfigError(f"{flag} must be a finite number > 0, got {value!r}")
-        if self.pedal_mode not in PEDAL_MODES:
-            raise ConfigError(f"--pedal-mode must be one of: {', '.join(PEDAL_MODES)}, got {self.pedal_mode!r}")
-        if self.stereo_view not in STEREO_VIEWS:
-            raise ConfigError(f"--stereo-view must be one of: {', '.join(STEREO_VIEWS)}, got {self.stereo_view!r}")
+        super().__post_init__()
+        parse_aids(self.aids)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The aids switched on at the start, in the order given."""
+        return parse_aids(self.aids)
 
     def on(self, name: str) -> bool:
         """True when aid ``name`` is switched on at the start."""
-        return name in self.aids
-
-    @classmethod
-    def from_args(cls, args: argparse.Namespace | None) -> AidsConfig:
-        """The settings from the parsed CLI flags (missing flags take the defaults)."""
-        d = cls()
-        return cls(parse_aids(getattr(args, "aids", "none") or "none"),
-                   getattr(args, "smooth_accel", d.smooth_accel_radps2),
-                   getattr(args, "smooth_jerk", d.smooth_jerk_radps3), getattr(args, "pedal", d.pedal) or "",
-                   getattr(args, "pedal_mode", d.pedal_mode), getattr(args, "pedal_watchdog", d.pedal_watchdog_s),
-                   getattr(args, "stereo_view", d.stereo_view))
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The aid flags (grouped under "operator aids")."""
-    d = AidsConfig()
-    g = parser.add_argument_group("operator aids (docs/operator-aids.md)")
-    g.add_argument("--aids", default="none", metavar="LIST",
-                   help=f"aids switched on, joined by '+' from: {', '.join(AID_NAMES)} (default none); the console's "
-                        "V key toggles the fixture")
-    g.add_argument("--smooth-accel", type=float, default=d.smooth_accel_radps2, metavar="RAD_S2",
-                   help=f"--aids smooth: joint acceleration limit [rad/s^2] (default {d.smooth_accel_radps2:g})")
-    g.add_argument("--smooth-jerk", type=float, default=d.smooth_jerk_radps3, metavar="RAD_S3",
-                   help=f"--aids smooth: joint jerk limit [rad/s^3] (default {d.smooth_jerk_radps3:g})")
-    g.add_argument("--pedal", default="", metavar="SOURCE",
-                   help="a second dead-man: key:NAME (a key of the console window, e.g. key:f12) or "
-                        "joy:INDEX:BUTTON (a joystick button, e.g. joy:0:0)")
-    g.add_argument("--pedal-mode", default=d.pedal_mode, choices=PEDAL_MODES,
-                   help="and: the pedal and the driver's dead-man; replace: the pedal instead (default and)")
-    g.add_argument("--pedal-watchdog", type=float, default=d.pedal_watchdog_s, metavar="S",
-                   help=f"no motion after the pedal was unreadable this long [s] (default {d.pedal_watchdog_s:g})")
-    g.add_argument("--stereo-view", default=d.stereo_view, choices=STEREO_VIEWS,
-                   help="console view of the stereo-tracking pair (default side-by-side)")
+        return name in self.names

@@ -72,7 +72,7 @@ class AidStage:
     def __init__(self, config: AidsConfig, world: World, sim: Sim, robot: RobotModel, bodies: list[WorldBody],
                  event: EventSink, max_linear_mps: float, max_angular_radps: float, dt_s: float) -> None:
         self.declared = WorldAids(tuple(world.keep_out()), world.guide(), world.proximity())
-        self.chain: AidChain = make_chain(self.declared, [n for n in config.aids if n in AIDS])
+        self.chain: AidChain = make_chain(self.declared, [n for n in config.names if n in AIDS])
         self.sim, self.robot, self.event = sim, robot, event
         self.speeds, self.dt_s = (max_linear_mps, max_angular_radps), dt_s
         self.geometry = ArmGeometry(robot)
@@ -84,7 +84,7 @@ class AidStage:
         floor = set() if "floor" in ignore else {sim.floor_id}  # "floor" may be ignored by name too
         self.watched = sorted({b.body_id for b in watched} | floor)
         self.names[sim.floor_id] = "floor"
-        self.others = [n for n in config.aids if n not in AIDS]  # predict (a hook) and smooth
+        self.others = [n for n in config.names if n not in AIDS]  # predict (a hook) and smooth
         self.smoother = JerkLimiter(robot.velocity_limit, dt_s, config.smooth_accel_radps2,
                                     config.smooth_jerk_radps3) if config.on("smooth") else None
         self.last = AidResult(np.zeros(6))

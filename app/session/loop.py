@@ -16,7 +16,6 @@ import numpy as np
 from app.actuation.actuators import ACTUATORS, Actuator, JointCommand
 from app.control.resolvers import make_resolver
 from app.control.safety import SafetyResult
-from app.core.aids_config import AidsConfig
 from app.core.command import Gripper, Mode, OperatorCommand, stop_command
 from app.core.config import SessionConfig
 from app.core.errors import CommandError
@@ -84,17 +83,16 @@ class Session:
         """Build the world, the driver (behind any injected link), resolver, safety, actuators, recording, the
         task stage and the lights; sense once; connect the driver; start the hooks in order."""
         cfg, robot = self.cfg, self.robot
-        self.world = world or get_world_plugin(cfg.world).create(cfg.extra)
+        self.world = world or get_world_plugin(cfg.world).make(cfg.world_config)
         self.world.build(self.sim)
         self.world.reset(cfg.seed)
         self.sim.reset_arm(robot.home)
         self.home_pose = robot.fk(robot.home)
         self.plan = self.world.plan(self.home_pose)
         ctx = DriverContext(tuple(robot.joint_names), robot.lower, robot.upper, robot.home,
-                            tuple(self.plan), cfg.extra)
-        self.device = driver or get_driver_plugin(cfg.driver).create(ctx)  # the operator's own driver
-        aid_config = AidsConfig.from_args(cfg.extra)
-        self.operator: Driver = with_pedal(self.device, aid_config) or self.device  # a second-device dead-man
+                            tuple(self.plan), cfg.driver_config)
+        self.device = driver or get_driver_plugin(cfg.driver).make(ctx)  # the operator's own driver
+        self.operator: Driver = with_pedal(self.device, cfg.aids) or self.device  # a second-device dead-man
         self.link: InjectedDriver | None = inject(self.operator, cfg)  # latency/loss injection, before connect
         self.driver: Driver = self.link or self.operator  # what the loop polls
         self.resolver = make_resolver(cfg.resolver)
@@ -115,9 +113,9 @@ class Session:
         self._stop_reason: str | None = None
         self._errors_seen = 0
         self.gate = CommandGate(self.driver, round(cfg.loop_hz / cfg.poll_hz), self.event)
-        self.task = TaskMonitor.from_args(self.world, cfg.extra)  # grasping, task status and metrics
+        self.task = TaskMonitor(self.world, cfg.grasp)  # grasping, task status and metrics
         self.task_tick: TaskTick = self.task.start(self.sim, self.sink, self.event)
-        self.aids = AidStage(aid_config, self.world, self.sim, robot, self.task.bodies, self.event,
+        self.aids = AidStage(cfg.aids, self.world, self.sim, robot, self.task.bodies, self.event,
                              cfg.max_linear_mps, cfg.max_angular_radps, cfg.loop_dt_s)
         self.kinematics = self._kinematics()
         self.observation = self._observe(SafetyResult(np.zeros(robot.n)))

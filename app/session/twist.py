@@ -25,11 +25,9 @@ POSITION_GAIN = 5.0  # [1/s] joint-position mode servo for the velocity interfac
 
 
 def make_safety(robot: RobotModel, cfg: SessionConfig) -> SafetyLayer:
-    """The session's safety layer for ``robot`` (margin and singularity thresholds from the flags)."""
-    return SafetyLayer(robot.lower, robot.upper, robot.velocity_limit,
-                       margin_rad=getattr(cfg.extra, "limit_margin", 0.01),
-                       sigma_slow=getattr(cfg.extra, "sigma_slow", 0.05),
-                       sigma_stop=getattr(cfg.extra, "sigma_stop", 0.01))
+    """The session's safety layer for ``robot`` (margin and singularity thresholds: ``cfg.safety``)."""
+    return SafetyLayer(robot.lower, robot.upper, robot.velocity_limit, margin_rad=cfg.safety.limit_margin_rad,
+                       sigma_slow=cfg.safety.sigma_slow, sigma_stop=cfg.safety.sigma_stop)
 
 
 def per_joint(values: tuple[float, ...] | None, what: str, n: int) -> np.ndarray:
