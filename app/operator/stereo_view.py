@@ -24,7 +24,7 @@ LUMA_BGR = np.array([0.114, 0.587, 0.299])  # ITU-R BT.601 luminance weights of 
 def anaglyph(left_bgr: np.ndarray, right_bgr: np.ndarray) -> np.ndarray:
     """Half-colour red-cyan anaglyph (H, W, 3) BGR uint8 of two equal-size BGR uint8 images."""
     out = right_bgr.copy()
-    out[..., 2] = np.clip(left_bgr.astype(float) @ LUMA_BGR, 0, 255).astype(np.uint8)
+    out[..., 2] = np.clip(np.rint(left_bgr.astype(float) @ LUMA_BGR), 0, 255).astype(np.uint8)
     return out
 
 

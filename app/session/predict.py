@@ -4,12 +4,14 @@ reached once it arrives and acts (docs/operator-aids.md).
 Under delay the command acting now was read ``latency`` ago, and the operator has sent more since: they are in
 flight. Each tick the hook resolves the operator's newest command (``TickContext.operator_command``, before any
 link) with its own resolver and safety layer, of the loop's kinds, at the joint angles it will act from, which
-is the ghost's own prediction, and keeps its joint motion for one tick, ``qd dt``, stamped with the command's
-timestamp. Commands that have acted (timestamps up to the acting command's, one tick per tick) are dropped, so
+is the ghost's own prediction, and keeps its joint motion for one tick, ``qd dt``. When a kept command acts
+(``TickContext.command`` is that very command) one tick of it is dropped, and every older one (it acted, or the
+link lost it); a substituted stop command (nothing has arrived yet, or it went stale) drops nothing. So
 
     q_ghost = q_measured + sum of the in-flight commands' qd dt
 
-is the arm ``len(in flight) * dt`` ahead: the input-to-valve delay, measured, not configured. With ideal
+is the arm once the newest command has acted: ``horizon_s`` ahead, the newest command's timestamp plus the
+measured input-to-valve latency (not the configured delay) plus its tick, less now. With ideal
 actuators and a fixed delay it equals the arm's later pose (the kinematic case); hydraulic lag and the twist
 aids are not predicted. Without a link nothing is in flight and the ghost is the arm.
 
@@ -60,18 +62,25 @@ class PredictiveDisplay(SessionHook):
         self.paths = [f"/ghost/{s.link}_{i}" for i, s in enumerate(self.geometry.shapes)]
         for path, shape in zip(self.paths, self.geometry.shapes, strict=True):
             self.sink.static_shapes(path, [ghost_shape(shape)])
-        self.flight: deque[tuple[float, np.ndarray]] = deque()  # (command timestamp [s], joint motion [rad] (n,))
+        self.flight: deque[tuple[OperatorCommand, np.ndarray]] = deque()  # (command, one tick's motion [rad] (n,))
         self.due: deque[tuple[float, np.ndarray]] = deque()  # (time [s], predicted tool position [m] (3,))
         self.errors: list[float] = []
         self.horizons: list[float] = []
-        self._update(info.observation.q, 0.0, info.time_s)
+        self.latency_s: float | None = None  # [s] input-to-valve latency of the last kept command that acted
+        self._update(info.observation.q, 0.0, info.time_s, info.cfg.loop_dt_s)
 
-    def _update(self, q: np.ndarray, finger_travel_m: float, time_s: float) -> None:
+    def _update(self, q: np.ndarray, finger_travel_m: float, time_s: float, dt_s: float) -> None:
         self.q = q
         self.tool = self.robot.fk(q)
         self.placements = self.geometry.placements(q, finger_travel_m)
-        self.horizon_s = len(self.flight) * self.cfg.loop_dt_s
-        self.due.append((time_s + self.horizon_s, self.tool.position))
+        if not self.flight:
+            self.horizon_s = 0.0
+        elif self.latency_s is None:  # nothing has arrived yet: the delay is not known
+            self.horizon_s = len(self.flight) * dt_s
+        else:  # the newest in flight acts one measured latency after it was read, for one tick
+            self.horizon_s = max(0.0, self.flight[-1][0].timestamp_s + self.latency_s + dt_s - time_s)
+        if self.latency_s is not None or not self.flight:
+            self.due.append((time_s + self.horizon_s, self.tool.position))
 
     def _motion(self, cmd: OperatorCommand, q: np.ndarray) -> np.ndarray:
         """The joint motion [rad] (n,) one tick of ``cmd`` makes from ``q`` (zero for a command that does not fit)."""
@@ -83,21 +92,21 @@ class PredictiveDisplay(SessionHook):
         return result.qd * self.cfg.loop_dt_s
 
     def after_tick(self, ctx: TickContext) -> None:
-        acting = ctx.command.timestamp_s
         flight = self.flight
-        while flight and flight[0][0] < acting - 1e-12:  # acted already, or lost on the link
-            flight.popleft()
-        if flight and abs(flight[0][0] - acting) <= 1e-12:  # the acting command made one tick of its motion
-            flight.popleft()
+        acting = next((i for i, (cmd, _) in enumerate(flight) if cmd is ctx.command), None)
+        if acting is not None:  # it made one tick of its motion; older ones acted already or were lost
+            for _ in range(acting + 1):
+                flight.popleft()
+            self.latency_s = ctx.latency_s
         q = np.clip(ctx.kinematics.q_measured + sum((m for _, m in flight), np.zeros(self.robot.n)),
                     self.robot.lower, self.robot.upper)
         newest = ctx.operator_command
-        if newest is not None and newest.timestamp_s > acting + 1e-12:  # still in flight
-            motion = self._motion(newest, q)
-            flight.append((newest.timestamp_s, motion))
+        if newest is not None and newest is not ctx.command and newest.timestamp_s >= ctx.command.timestamp_s:
+            motion = self._motion(newest, q)  # in flight: it will act from the ghost's pose
+            flight.append((newest, motion))
             q = np.clip(q + motion, self.robot.lower, self.robot.upper)
         self._score(ctx)
-        self._update(q, ctx.kinematics.finger_travel_m, ctx.time_s)
+        self._update(q, ctx.kinematics.finger_travel_m, ctx.time_s, ctx.dt_s)
         self.horizons.append(self.horizon_s)
         for path, placement in zip(self.paths, self.placements, strict=True):
             self.sink.body_pose(path, ctx.time_s, placement.translation,
