@@ -94,6 +94,7 @@ class AidStage:
         self._active = ""
         self._engaged: set[str] = set()
         self.acted_ticks: Counter[str] = Counter()
+        self.any_acted_ticks = 0
         self.engagements: Counter[str] = Counter()
 
     # -- the stage ------------------------------------------------------------------------------------------
@@ -104,25 +105,28 @@ class AidStage:
             self.last = AidResult(twist)
             return twist
         self.recording = True
-        result = self.last = self.chain.apply(twist, self.context(kin, held))
-        for name in result.acted:
-            self.acted_ticks[name] += 1
-        if result.aid != self._active:
-            if result.aid:
-                self.event("aid", f"{result.aid} acts (severity {result.severity:.2f})", "info")
-            self._active = result.aid
-        self._note_engagement()
-        return result.twist
+        self.last = self.chain.apply(twist, self.context(kin, held))
+        return self.last.twist
 
     def idle(self) -> None:
-        """A tick without a twist to shape (dead-man released, joint-space command): nothing acted."""
+        """Start a tick: nothing has acted yet (it stays so without a twist to shape: dead-man released, a
+        joint-space command)."""
         self.operator_twist = np.zeros(6)
         self.last = AidResult(np.zeros(6), severities={n: 0.0 for n in self.chain.enabled})
-        self._active = ""
 
-    def smooth(self, result: SafetyResult, enable: bool, q: np.ndarray, safety: SafetyLayer) -> SafetyResult:
-        """``result`` with jerk-limited joint velocities (``--aids smooth``) within ``safety``'s position bounds
-        at ``q`` [rad] (n,); unchanged without smoothing."""
+    def finish(self, result: SafetyResult, enable: bool, q: np.ndarray, safety: SafetyLayer) -> SafetyResult:
+        """End the tick's aid work: count and log what acted (an event when the hardest-acting aid changes or
+        an aid engages or lets go), and return ``result`` with jerk-limited joint velocities (``--aids smooth``)
+        within ``safety``'s position bounds at ``q`` [rad] (n,); unchanged without smoothing."""
+        acted = self.last
+        for name in acted.acted:
+            self.acted_ticks[name] += 1
+        self.any_acted_ticks += bool(acted.acted)
+        if acted.aid != self._active:
+            if acted.aid:
+                self.event("aid", f"{acted.aid} acts (severity {acted.severity:.2f})", "info")
+            self._active = acted.aid
+        self._note_engagement()
         if self.smoother is None:
             return result
         self.smooth_target = result.qd
@@ -205,6 +209,8 @@ class AidStage:
         return out
 
     def metrics(self) -> dict[str, Any]:
-        """The metrics' ``aids`` entry: aids on at the end, ticks each twist aid acted, engagements."""
+        """The metrics' ``aids`` entry: aids on at the end, ticks each twist aid acted and ticks any did,
+        engagements."""
         return {"aids": {"enabled": [n for n in self.chain.names if n in self.chain.enabled] + self.others,
-                         "acted_ticks": dict(self.acted_ticks), "engagements": dict(self.engagements)}}
+                         "acted_ticks": dict(self.acted_ticks), "any_acted_ticks": self.any_acted_ticks,
+                         "engagements": dict(self.engagements)}}

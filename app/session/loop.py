@@ -179,7 +179,7 @@ class Session:
                 if result.limiter:
                     self.event("limiter", f"{result.limiter} limiter acts (severity {result.severity:.2f})")
                 self._last_limiter = result.limiter
-            result = self.aids.smooth(result, cmd.enable, kin.q_measured, self.safety)
+            result = self.aids.finish(result, cmd.enable, kin.q_measured, self.safety)
         with timer.section("actuate"):
             target = None if cmd.mode is not Mode.JOINT_POSITION or not cmd.enable else np.array(cmd.joint_targets)
             self.actuator.command(JointCommand(result.qd, target, GRIPPER_SPEED[cmd.gripper]))

@@ -92,7 +92,7 @@ def _row_from_metrics(m: dict[str, Any]) -> dict[str, Any]:
             "off_axis_ratio": track.get("off_axis_ratio"),
             "latency_ms": 1e3 * latency["mean"] if latency.get("mean") is not None else None,
             "aids": "+".join(aids.get("enabled") or []) or "none" if "aids" in m else None,
-            "aid_time_s": sum((aids.get("acted_ticks") or {}).values()) * dt if dt and "aids" in m else None}
+            "aid_time_s": aids.get("any_acted_ticks", 0) * dt if dt and "aids" in m else None}
 
 
 def _row_from_series(series: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict[str, Any]:

@@ -221,7 +221,8 @@ class PinPlaceWorld(World):
                          start_m=-(tool_from_tip + 0.25), end_m=0.0)
 
     def proximity(self) -> ProximityDistances:
-        """Slow down from 0.25 m, stop 2 cm from the wall and the floor; the clevis (the fixture steers the pin
-        into it) and the platform (the gripper reaches around the pin on it) are not watched."""
-        return ProximityDistances(slow_down_m=0.25, stop_m=0.02, ignore=("clevis", "platform"))
+        """Slow down from 0.15 m, stop 2 cm from the wall and the floor (the placed pin's nose ends 0.10 m from
+        the wall); the clevis (the fixture steers the pin into it) and the platform (the gripper reaches around
+        the pin on it) are not watched."""
+        return ProximityDistances(slow_down_m=0.15, stop_m=0.02, ignore=("clevis", "platform"))
 
