@@ -70,8 +70,8 @@ def test_the_fixture_keeps_the_pin_on_the_hole_axis_while_the_operator_pushes_si
 
 
 def test_the_fixture_pulls_an_offset_tool_onto_the_axis_and_holds_it_there() -> None:
-    off, _ = _sideways_push("fixture", 0.015, 1.5)
-    assert off[0] > 0.01 and off[100:].max() <= 0.002, (off[0], off[100:].max())
+    off, _ = _sideways_push("fixture", 0.015, 3.0)
+    assert off[0] > 0.01 and off[250:].max() <= 0.002, (off[0], off[250:].max())
 
 
 def test_the_fixture_moves_nothing_without_the_operators_input() -> None:

@@ -27,12 +27,13 @@ class GuidanceFixture(TwistAid):
 
     Args:
         axis: the world's guide axis (None: the aid never engages).
-        lateral_gain_per_s, rotation_gain_per_s: pull gains [1/s] onto the axis and its direction, > 0.
+        lateral_gain_per_s, rotation_gain_per_s: pull gains [1/s] onto the axis and its direction, > 0. The
+            default 1/s suits the hydraulic arm's lag (at 4/s it oscillates about the axis under the PID).
     """
 
     name = "fixture"
 
-    def __init__(self, axis: GuideAxis | None, lateral_gain_per_s: float = 4.0, rotation_gain_per_s: float = 4.0
+    def __init__(self, axis: GuideAxis | None, lateral_gain_per_s: float = 1.0, rotation_gain_per_s: float = 1.0
                  ) -> None:
         if not (lateral_gain_per_s > 0 and rotation_gain_per_s > 0):
             raise ConfigError(f"fixture gains must be > 0 [1/s], got {lateral_gain_per_s}, {rotation_gain_per_s}")
