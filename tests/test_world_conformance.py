@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from app.cli.flags import add_settings, build_settings
+from app.core.aids import ProximityDistances
 from app.core.config import SessionConfig
 from app.core.errors import ConformanceError
 from app.robot.physics import Sim
@@ -62,6 +63,11 @@ class Pointless(Resetting):
         return np.array([np.inf, 0.0, 0.0])
 
 
+class Unwatched(Resetting):
+    def proximity(self) -> ProximityDistances:
+        return ProximityDistances(ignore=("wal",))
+
+
 class BadStatus(EmptyWorld):
     def status(self, sim: Sim) -> TaskStatus:
         return TaskStatus(progress=1.5, phase="overdone")
@@ -77,6 +83,8 @@ def test_the_checker_catches_a_broken_world() -> None:
         check_world(BadStatus())
     with pytest.raises(ConformanceError, match="camera_target"):
         check_world(Pointless())
+    with pytest.raises(ConformanceError, match=r"ignore names \['wal'\]"):
+        check_world(Unwatched())
 
 
 def test_world_flags_coexist_and_feed_the_factories() -> None:

@@ -13,7 +13,9 @@ It builds the world in a fresh physics client with the project's arm (or ``urdf`
 3. 1 s with the arm's motors off (it falls on the world) keeps every state finite, and ``status(sim)`` is a
    TaskStatus with progress in [0, 1], a bool success, a phase name and finite details;
 4. ``plan(tool_home)`` is a non-empty list of Waypoints with finite (3,) positions and orthonormal rotations;
-5. ``camera_target()`` is None or a finite point (3,) [m].
+5. ``camera_target()`` is None or a finite point (3,) [m];
+6. the aid declarations are of their types (:mod:`app.core.aids`): ``keep_out()`` a tuple of zones, ``guide()``
+   None or a GuideAxis, ``proximity()`` ProximityDistances whose ``ignore`` names bodies the world has (or "floor").
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.core.aids import GuideAxis, KeepOutBox, KeepOutPlane, ProximityDistances
 from app.core.config import DEFAULT_URDF
 from app.core.errors import ConformanceError
 from app.core.observation import Waypoint
@@ -89,6 +92,23 @@ def _check_plan(world: World, plan: object) -> None:
             _fail(world, f"waypoint {wp.label!r}: rotation must be orthonormal (3, 3)")
 
 
+def _check_aids(world: World) -> None:
+    zones = world.keep_out()
+    if not isinstance(zones, tuple) or not all(isinstance(z, KeepOutPlane | KeepOutBox) for z in zones):
+        _fail(world, f"keep_out() must return a tuple of KeepOutPlane / KeepOutBox, got {zones!r}")
+    guide = world.guide()
+    if guide is not None and not isinstance(guide, GuideAxis):
+        _fail(world, f"guide() must return None or a GuideAxis, got {guide!r}")
+    distances = world.proximity()
+    if not isinstance(distances, ProximityDistances):
+        _fail(world, f"proximity() must return ProximityDistances, got {distances!r}")
+    known = {"floor"} | {b.name for b in world.bodies()} | {b.name.split("/")[0] for b in world.bodies()}
+    unknown = sorted(set(distances.ignore) - known)
+    if unknown:
+        _fail(world, f"proximity().ignore names {unknown}, which are no bodies of the world; use names from: "
+                     f"{', '.join(sorted(known))}")
+
+
 def check_world(target: World | WorldPlugin | str, urdf: Path = DEFAULT_URDF, tool_link: str = "tool",
                 seed: int = 5) -> None:
     """Run every check on ``target`` (module docstring) in a fresh physics client, closed afterwards."""
@@ -120,5 +140,6 @@ def check_world(target: World | WorldPlugin | str, urdf: Path = DEFAULT_URDF, to
         target_point = world.camera_target()
         if target_point is not None and (np.shape(target_point) != (3,) or not np.all(np.isfinite(target_point))):
             _fail(world, f"camera_target() must be None or a finite point (3,) [m], got {target_point!r}")
+        _check_aids(world)
     finally:
         sim.close()
