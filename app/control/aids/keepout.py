@@ -26,6 +26,12 @@ from app.core.errors import ConfigError
 SWEEPS = 8
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (k, 3) arrays (np.cross costs ten times as much for small k)."""
+    return np.column_stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]])
+
+
 class KeepOutZones(TwistAid):
     """Constrains the twist so no guard point enters a zone (module docstring).
 
@@ -61,7 +67,7 @@ class KeepOutZones(TwistAid):
             clearance = dist - ctx.guard_radii - self.margin_m  # (k,) [m]
             if np.any(clearance <= 0):
                 inside.add(zone.name)
-            rows.append(np.hstack([n, np.cross(r, n)]))  # n . (w x r) = w . (r x n)
+            rows.append(np.hstack([n, _cross(r, n)]))  # n . (w x r) = w . (r x n)
             bounds.append(-self.fraction * np.maximum(clearance, 0.0) / ctx.dt_s)
             normals.append(n)
         self.inside, self.engaged = inside, bool(inside)
