@@ -58,3 +58,32 @@ def test_the_clutch_keeps_targets_within_the_limits() -> None:
     clutch.targets(np.array([-0.5, 0.0]), BUTTON_CLUTCH)  # held while the master moves back 1.4 rad
     assert np.allclose(clutch.targets(np.array([-0.5, 0.0]), 0), [0.9, 0.0])
     assert np.allclose(clutch.targets(np.array([0.0, 0.0]), 0), [1.0, 0.0])  # 1.4 rad on, clipped at the limit
+
+
+def test_clutched_the_master_feels_no_force_and_after_it_the_walls_follow_the_slave(link) -> None:
+    import time
+
+    from app.core.feedback import Feedback
+    from drivers.master_arm.force_feedback import ForceFeedbackLaw
+
+    law = ForceFeedbackLaw(wall_width_deg=10.0, wall_stiffness_nm_per_rad=2.0, wall_damping_nms_per_rad=0.0,
+                           max_torque_nm=0.5)
+    driver = link.driver(downlink_hz=1000.0, force_feedback=law)
+    link.connect(driver)
+
+    def force(pose: np.ndarray, buttons: int) -> float:
+        link.frame(driver, pose, buttons)
+        time.sleep(0.0015)  # the next downlink slot
+        driver.send_feedback(Feedback(0.0))
+        state = driver.feedback_state()
+        return state["force_feedback"] * max(abs(v) for k, v in state.items() if k.startswith("torque"))
+
+    try:
+        link.arm(driver)
+        near_limit = np.r_[1.95, np.zeros(6)]  # 3 deg inside the slave's 2 rad limit: in the wall
+        assert force(near_limit, BUTTON_ACTUATE) > 0
+        assert force(near_limit, CLUTCHED) == 0.0  # clutched: nothing pushes the hand
+        assert force(np.zeros(7), CLUTCHED) == 0.0
+        assert force(np.zeros(7), BUTTON_ACTUATE) > 0  # re-anchored: the slave still sits at the wall
+    finally:
+        driver.disconnect()

@@ -11,16 +11,14 @@ from __future__ import annotations
 import argparse
 import contextlib
 import enum
-import functools
 import sys
-import types
 import typing
 from collections.abc import Callable, Sequence
-from dataclasses import MISSING, Field, fields
+from dataclasses import MISSING, Field
 from pathlib import Path
 from typing import Any
 
-from app.core.settings import UNSET, Flag, Settings
+from app.core.settings import UNSET, Flag, Settings, _fields, _nested
 
 SCALARS: dict[type, Callable[[str], Any]] = {int: int, float: float, str: str, Path: Path}
 METAVARS = {"s": "S", "ms": "MS", "Hz": "HZ", "m": "M", "rad": "RAD", "m/s": "M_S", "rad/s": "RAD_S", "kg": "KG"}
@@ -30,35 +28,6 @@ TYPE_METAVARS: dict[type, str] = {int: "N", float: "X", str: "TEXT", Path: "FILE
 def dest_of(flag: Flag) -> str:
     """The argparse destination of a flag: its name without dashes (``--phone-watchdog`` -> ``phone_watchdog``)."""
     return flag.name.lstrip("-").replace("-", "_")
-
-
-def _strip_optional(tp: Any) -> Any:
-    if isinstance(tp, types.UnionType) or typing.get_origin(tp) is typing.Union:
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        return args[0] if len(args) == 1 else tp
-    return tp
-
-
-@functools.cache
-def _fields(cls: type[Settings]) -> tuple[tuple[Field, Any, Flag | None], ...]:
-    """(field, type without Optional, its Flag or None) of every field of ``cls``."""
-    hints = typing.get_type_hints(cls)
-    return tuple((f, _strip_optional(hints[f.name]), f.metadata.get("flag")) for f in fields(cls))
-
-
-def _nested(tp: Any) -> bool:
-    return isinstance(tp, type) and issubclass(tp, Settings)
-
-
-def walk(cls: type[Settings]) -> list[tuple[type[Settings], str, Flag, Any]]:
-    """(settings class, field name, flag, value type) of every command-line field of ``cls``, nested included."""
-    out = []
-    for f, tp, flag in _fields(cls):
-        if _nested(tp):
-            out += walk(tp)
-        elif flag is not None and flag.name:
-            out.append((cls, f.name, flag, tp))
-    return out
 
 
 def _numbers(kind: Callable[[str], Any]) -> Callable[[str], tuple]:
@@ -175,11 +144,6 @@ def add_settings(parser: argparse.ArgumentParser, cls: type[Settings], title: st
             add_settings(parser, tp, group=group)
         elif flag is not None and flag.name:
             _add(group, f, flag, tp)
-
-
-def flag_names(cls: type[Settings]) -> list[str]:
-    """Every flag and alias of ``cls`` (nested classes included)."""
-    return [name for _, _, flag, _ in walk(cls) for name in (flag.name, *flag.aliases)]
 
 
 def settings_values(cls: type[Settings], args: argparse.Namespace) -> dict[str, Any]:

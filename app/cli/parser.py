@@ -16,12 +16,12 @@ from typing import Any
 
 from app.actuation.actuators import ACTUATORS
 from app.actuation.controllers import CONTROLLERS
-from app.cli.flags import add_settings, build_settings, flag_names, settings_values
+from app.cli.flags import add_settings, build_settings, settings_values
 from app.control.resolvers import RESOLVERS
 from app.core.config import SessionConfig
 from app.core.errors import ConfigError
 from app.core.registry import Registry
-from app.core.settings import flag_of
+from app.core.settings import flag_names, flag_of
 from drivers import DRIVERS
 from worlds import WORLDS
 

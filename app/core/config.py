@@ -155,7 +155,8 @@ class SessionConfig(Settings):
     driver: str = setting("scripted", "--driver", "operator interface")
     resolver: str = setting("seed", "--resolver", "redundancy resolver")
     actuators: str = setting("hydraulic", "--actuators", "actuator backend")
-    controller: str = setting("rate", "--controller", "joint controller of the hydraulic backend")
+    controller: str = setting("damped", "--controller", "joint controller of the hydraulic backend (damped: velocity "
+                                "feedforward, observer feedback, active pressure damping)")
     control_hz: float = setting(200.0, "--control-hz", "joint controller sampling rate, independent of the physics "
                                 "rate", unit="Hz", gt=0, le=100_000)
     urdf: Path = setting(DEFAULT_URDF, "--urdf", "arm URDF (default urdf/hmm_arm.urdf)")

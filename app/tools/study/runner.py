@@ -132,7 +132,7 @@ class TrialFiles:
 def _without_driver_flags(iface: Interface) -> tuple[str, ...]:
     """The interface's flags less those of its own driver (a dry-run replaces the driver with the scripted one,
     and the session refuses another driver's flags)."""
-    from app.cli.flags import flag_names
+    from app.core.settings import flag_names
     from drivers import get_driver_plugin
 
     plugin = get_driver_plugin(iface.driver)
