@@ -10,7 +10,7 @@ from app.core.config import InjectionConfig, SessionConfig
 from app.operator.aid_view import GHOST_RGB
 from app.operator.cameras import CameraHook, CameraSettings
 from app.operator.cameras.render import LoopRenderer
-from app.operator.console import TILE, ConsoleHook
+from app.operator.console import ConsoleHook
 from app.session.loop import Session
 from app.session.predict import PredictiveDisplay
 from tests.conftest import ConstantDriver
@@ -26,11 +26,14 @@ def test_the_console_draws_the_ghost_over_the_camera_and_toggles_the_fixture_wit
     with Session(cfg, driver=driver, hooks=[cams, ghost, console]) as session:
         for _ in range(40):
             session.tick()
-        tile = np.array([[tuple(console.screen.get_at((x, y)))[:3] for x in range(TILE[0])]
-                         for y in range(20, TILE[1])])
+        import pygame
+
+        lay = console.layout
+        pixels = pygame.surfarray.array3d(console.screen)  # (width, height, 3)
+        tile = pixels[lay.tiles_x:lay.tiles_x + lay.tile[0], 30:lay.tile[1]]
         assert np.sum(np.all(tile == GHOST_RGB, axis=2)) > 50  # the ghost's edges over the head camera's view
-        status = console.aids.status(console._tick)
-        assert "ghost 300 ms ahead" in status and "mm from the arm" in status
+        aids, ghost_line = console.aids.status(console._tick)
+        assert aids == "aids: none" and "ghost 300 ms ahead" in ghost_line and "mm from the arm" in ghost_line
         assert "fixture" not in session.aids.chain.enabled
         console.aids.keys(frozenset({"v"}))
         console.aids.keys(frozenset({"v"}))  # held: no second toggle

@@ -74,15 +74,13 @@ class AidPanel:
             pg.draw.line(screen, GHOST_RGB, (rect.x + a[0] * sx, rect.y + a[1] * sy),
                          (rect.x + b[0] * sx, rect.y + b[1] * sy), 1)
 
-    def status(self, tick: TickContext) -> str:
-        """One line: the twist aids switched on, the one acting and how hard, and the ghost's lead."""
+    def status(self, tick: TickContext) -> tuple[str, str]:
+        """Two short lines: the twist aids switched on and the one acting (how hard); the ghost's lead ("" none)."""
         aids = tick.aids
-        on = tuple(aids.severities)
-        parts = [f"aids: {'+'.join(on) if on else 'none'} (V: fixture)"]
-        if aids.aid:
-            parts.append(f"{aids.aid} acts {aids.severity:.2f}")
+        on = "+".join(aids.severities) or "none"
+        line = f"aids: {on}" + (f"   {aids.aid} {aids.severity:.2f}" if aids.aid else "")
         ghost = self.ghost
-        if ghost is not None:
-            lead = float(np.linalg.norm(ghost.tool.position - tick.kinematics.pose.position))
-            parts.append(f"ghost {1e3 * ghost.horizon_s:.0f} ms ahead, {1e3 * lead:.0f} mm from the arm")
-        return "   ".join(parts)
+        if ghost is None:
+            return line, ""
+        lead = float(np.linalg.norm(ghost.tool.position - tick.kinematics.pose.position))
+        return line, f"ghost {1e3 * ghost.horizon_s:.0f} ms ahead, {1e3 * lead:.0f} mm from the arm"

@@ -44,7 +44,7 @@ class StereoView:
         if mode not in STEREO_VIEWS:
             raise ConfigError(f"--stereo-view must be one of: {', '.join(STEREO_VIEWS)}, got {mode!r}")
         self.mode = mode
-        self._cached: tuple[float, object] | None = None  # (capture time [s], surface)
+        self._cached: tuple[tuple[float, tuple[int, int]], object] | None = None  # ((capture time, tile), surface)
 
     @staticmethod
     def pair(names: tuple[str, ...]) -> tuple[str, str] | None:
@@ -60,20 +60,20 @@ class StereoView:
         return anaglyph(left, right) if self.mode == "anaglyph" else side_by_side(left, right)
 
     def draw(self, pg: object, screen: object, names: tuple[str, ...], latest: dict[str, tuple[bytes, float]],
-             tile: tuple[int, int]) -> tuple[str, ...]:
-        """Draw the pair's view into its slots of ``screen`` (slot i at x = i * tile width); returns the camera
-        names it drew (none until both eyes have the same capture)."""
+             tile: tuple[int, int], x0: int = 0) -> tuple[str, ...]:
+        """Draw the pair's view into its slots of ``screen`` (slot i at x = x0 + i * tile width, tile (w, h)
+        [px]); returns the camera names it drew (none until both eyes have the same capture)."""
         pair = self.pair(names)
         if pair is None or pair[0] not in latest or pair[1] not in latest:
             return ()
         (left_jpeg, t_left), (right_jpeg, t_right) = latest[pair[0]], latest[pair[1]]
         if t_left != t_right:
             return ()
-        if self._cached is None or self._cached[0] != t_left:
+        if self._cached is None or self._cached[0] != (t_left, tile):
             left, right = (cv2.imdecode(np.frombuffer(j, np.uint8), cv2.IMREAD_COLOR) for j in (left_jpeg, right_jpeg))
             view = self.compose(left, right, tile)
-            self._cached = (t_left, pg.image.frombuffer(view.tobytes(), (view.shape[1], view.shape[0]), "BGR"))
-        x = names.index(pair[0]) * tile[0]
+            self._cached = ((t_left, tile), pg.image.frombuffer(view.tobytes(), (view.shape[1], view.shape[0]), "BGR"))
+        x = x0 + names.index(pair[0]) * tile[0]
         screen.blit(self._cached[1], (x, 0))
         if self.mode == "anaglyph":
             pg.draw.rect(screen, (0, 0, 0), (x + tile[0], 0, *tile))

@@ -34,7 +34,7 @@ from app.session.lights import LightsConfig, StatusLights
 from app.session.metrics import SessionMetrics
 from app.session.pedal import with_pedal
 from app.session.progress import ProgressBar
-from app.session.schema import latency_scalars, loop_scalars, prefixed
+from app.session.schema import LIMITER_COLOURS, LIMITERS, latency_scalars, loop_scalars, prefixed
 from app.session.task import TaskMonitor, TaskTick
 from app.session.telemetry import NullSink, RecordingSink
 from app.session.timing import CycleTimer
@@ -123,6 +123,8 @@ class Session:
         self.observation = self._observe(SafetyResult(np.zeros(robot.n)))
         self.lights = StatusLights(lights, robot.joint_names, robot.lower, robot.upper, cfg.loop_dt_s,
                                    self.observation.gripper_opening_m)
+        self.lights.declare(self.sink)  # the recorded light and limiter indices as named, coloured states
+        self.sink.state_series("/telemetry/resolver/limiter", [n or "none" for n in LIMITERS], LIMITER_COLOURS)
         self.driver.connect()
         self._connected = True
         info = SessionInfo(cfg, tuple(robot.joint_names), robot.lower, robot.upper, robot.home, self.home_pose,
@@ -131,7 +133,7 @@ class Session:
         for hook in self.hooks:
             hook.on_start(info)
             self._started.append(hook)
-        self.task.log_shapes()  # after the hooks set the recording up (layout, live viewer)
+        self.task.log_shapes(self.time_s)  # after the hooks set the recording up (layout, live viewer)
 
     def _console_access(self) -> ConsoleAccess:
         attach = self.device.attach_surface if isinstance(self.device, ConsoleAttachable) else None

@@ -16,6 +16,7 @@ from app.core.command import OperatorCommand
 from app.session.context import KinematicState
 
 LIMITERS = ("", "nonfinite", "position", "velocity", "singularity")  # recorded index of each limiter name
+LIMITER_COLOURS = ((150, 150, 150), (230, 40, 40), (255, 150, 40), (240, 220, 60), (180, 110, 240))  # as LIMITERS
 
 
 def loop_scalars(kin: KinematicState, command: OperatorCommand, twist: np.ndarray, safety: SafetyResult,

@@ -9,7 +9,8 @@ Per control tick (after the physics steps, inside sensing) it reads the arm's co
    event;
 4. keeps the peak contact force: the largest summed normal force of one contact pair between the arm, or the
    object it holds, and the environment (non-graspable world bodies and the floor);
-5. records the world's moving bodies' poses (``/world/<body>``) and the task status (``/telemetry/task/*``).
+5. records the world's moving bodies' poses (``/world/<body>``), the task status (``/telemetry/task/*``), the
+   phase changes (``/task/phase``) and, once, a description of the world and its bodies (``/task/world``).
 
 It returns a :class:`TaskTick` in the same tick: the status and the bodies whose contact with the arm is not
 "contact" (the held object), which the sensing stage uses for ``Observation.in_contact``; the loop ends a
@@ -29,6 +30,7 @@ from app.core.command import Gripper
 from app.robot.physics import Sim
 from app.session.grasp import TOUCH_M, GraspConfig, GraspManager
 from app.session.telemetry import TelemetrySink
+from worlds import WORLD_MODULES, get_world_plugin
 from worlds.base import TaskStatus, World, WorldBody
 
 EventSink = Callable[[str, str, str], None]  # (kind, text, level)
@@ -101,15 +103,35 @@ class TaskMonitor:
         self._touching: set[tuple[int, int, int]] = set()
         self._moving = [b for b in self.bodies if not b.static]
         self.status = self.world.status(sim)
+        self._phase: str | None = None  # the phase last recorded
+        js = sim.joint_state()  # the scene at the start, recorded with the shapes (the first tick is later)
+        self._start = (js.q.copy(), js.finger_travel_m, [(b, *self._pose(b)) for b in self._moving])
         return TaskTick(self.status, self.success, None, frozenset())
 
-    def log_shapes(self) -> None:
-        """Log every body's shapes, and the static bodies' poses, once (after the hooks set the recording up)."""
+    def log_shapes(self, time_s: float) -> None:
+        """Log, once and after the hooks set the recording up: the arm and the moving bodies where they start,
+        every body's shapes, the static bodies' poses and a description of the world (``/task/world``)."""
+        q, fingers, poses = self._start
+        self.sink.arm_pose(time_s, q, fingers)
+        for b, p, quat in poses:
+            self.sink.body_pose(f"/world/{b.name}", time_s, p, quat)
         for b in self.bodies:
             self.sink.static_shapes(f"/world/{b.name}", b.shapes)
             if b.static:
-                p, q = self._pose(b)
-                self.sink.body_pose(f"/world/{b.name}", None, p, q)
+                p, quat = self._pose(b)
+                self.sink.body_pose(f"/world/{b.name}", None, p, quat)
+        self.sink.static_text("/task/world", self.describe())
+
+    def describe(self) -> str:
+        """Markdown: the world, what its task asks, its bodies and the task details recorded."""
+        summary = get_world_plugin(self.world.name).summary if self.world.name in WORLD_MODULES else ""
+        lines = [f"**{self.world.name}**: {summary}", "", "| body | kind | shapes |", "|---|---|---|"]
+        for b in self.bodies:
+            kind = "static" if b.static else "graspable" if b.graspable else "moving"
+            lines.append(f"| {b.name} | {kind} | {len(b.shapes)} |")
+        if self.status.details:
+            lines += ["", "details: " + ", ".join(self.status.details)]
+        return "\n".join(lines)
 
     def _pose(self, b: WorldBody) -> tuple[tuple, tuple]:
         c = self.sim.client
@@ -146,6 +168,10 @@ class TaskMonitor:
             m.completion_time_s = time_s
             m.details_at_success = {k: float(v) for k, v in self.status.details.items()}
             self.event("task", f"{self.world.name} succeeded at {time_s:.2f} s", "info")
+        if self.status.phase != self._phase:
+            self._phase = self.status.phase
+            self.sink.text("/task/phase", time_s, f"{time_s:7.2f} s  {self.status.phase or '-'} "
+                           f"(progress {100 * self.status.progress:.0f}%)")
         for b in self._moving:
             p, q = self._pose(b)
             self.sink.body_pose(f"/world/{b.name}", time_s, p, q)
