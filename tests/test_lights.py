@@ -175,7 +175,8 @@ def test_lights_are_recorded_with_state_name_and_colour(tmp_path) -> None:
 def test_console_shows_both_lights_and_the_camera_view() -> None:
     from app.operator.cameras import CameraHook, CameraSettings
     from app.operator.cameras.render import LoopRenderer
-    from app.operator.console import TILE, ConsoleHook
+    from app.operator.console import ConsoleHook
+    from app.operator.console_window import TILE
 
     panel = Panel()
     cams = CameraHook(CameraSettings(("head",), render_in="loop"), renderer_factory=lambda: LoopRenderer("tiny"))

@@ -9,7 +9,8 @@ import pytest
 from app.core.config import SessionConfig
 from app.operator.cameras import CameraHook, CameraSettings
 from app.operator.cameras.render import LoopRenderer
-from app.operator.console import BG, STATUS_W, ConsoleHook, ConsoleLayout
+from app.operator.console import ConsoleHook
+from app.operator.console_window import BG, STATUS_W, ConsoleLayout
 from app.session.loop import Session
 
 
@@ -42,5 +43,5 @@ def test_labels_are_readable_and_lines_stay_in_their_column() -> None:
         gap = {tuple(screen.get_at((x, y)))[:3] for x in range(STATUS_W - 8, lay.bars_x, 2)
                for y in range(lay.status_y, lay.height - lay.strip_h, 2)}
         assert gap == {BG}, gap
-        cut = console.window._fit("outside limits: " + ", ".join(session.robot.joint_names), 200)
-        assert cut.endswith("...") and console.window.font.size(cut)[0] <= 200
+        cut = console._fit("outside limits: " + ", ".join(session.robot.joint_names), 200)
+        assert cut.endswith("...") and console.font.size(cut)[0] <= 200

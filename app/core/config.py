@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from app.core.aids_config import AidsConfig
 from app.core.errors import ConfigError
 from app.core.settings import Settings, label, setting
 
@@ -81,8 +82,9 @@ class CameraConfig(Settings):
     """Operator cameras (``app.operator.cameras``); the names are checked when the cameras are set up."""
 
     TITLE = "cameras"
-    cameras: str = setting("none", "--cameras", "cameras to render: a preset (head+tool, stereo, tracking, none) "
-                           "or names joined by '+' from head, tool, left, right, track", metavar="CONFIG")
+    cameras: str = setting("none", "--cameras", "cameras to render: a preset (head+tool, stereo, tracking, "
+                           "stereo-tracking, none) or names joined by '+' from head, tool, left, right, track, "
+                           "track_left, track_right", metavar="CONFIG")
     size_px: tuple[int, int] = setting((320, 240), "--camera-size", "image size [px] (default 320x240)",
                                        ge=16, le=4096, parse=parse_size, metavar="WxH")
     rate_hz: float = setting(10.0, "--camera-hz", "capture rate of simulated time", unit="Hz", gt=0, le=1000)
@@ -144,7 +146,7 @@ class SessionConfig(Settings):
         seed: RNG seed for the world and sensor noise.
         record_path: Rerun .rrd to write (None: no recording); metrics_path: metrics JSON (None: none).
         progress: show a progress bar on long headless runs (the CLI shows it unless ``--no-progress``).
-        safety, grasp, recording, cameras, console, injection: the session's sub-settings.
+        safety, grasp, recording, cameras, console, injection, aids: the session's sub-settings.
         driver_config, world_config, actuator_config: the chosen plugins' settings (their ``config_class``;
             None: the plugin's defaults).
     """
@@ -182,6 +184,7 @@ class SessionConfig(Settings):
     cameras: CameraConfig = field(default_factory=CameraConfig)
     console: ConsoleConfig = field(default_factory=ConsoleConfig)
     injection: InjectionConfig = field(default_factory=InjectionConfig)
+    aids: AidsConfig = field(default_factory=AidsConfig)
     driver_config: object | None = None
     world_config: object | None = None
     actuator_config: object | None = None

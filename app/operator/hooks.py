@@ -3,7 +3,8 @@
 
 Order (the loop calls hooks in list order, after its own stages: task, status lights, driver feedback):
 review layout (and the live viewer, which must come before anything else is logged), the command log,
-cameras, the console (interactive only; it shows the cameras and lights), and the clean-stop hook last.
+cameras, the predictive display (``--aids predict``), the console (interactive only; it shows the cameras, the
+lights and the ghost arm), and the clean-stop hook last.
 The injected link (``--inject-*``) is no hook: the session puts it around the driver before connecting it.
 """
 
@@ -21,11 +22,12 @@ from app.operator.review import ReviewHook, has_display
 from app.recording.repair import compact
 from app.session.command_log import CommandLogHook
 from app.session.hooks import SessionHook
+from app.session.predict import PredictiveDisplay
 from app.session.stop import StopHook
 
 
 def build_hooks(cfg: SessionConfig) -> list[SessionHook]:
-    """The hooks ``cfg`` asks for (its ``recording``, ``cameras``, ``console`` and ``injection`` settings)."""
+    """The hooks ``cfg`` asks for (its ``recording``, ``cameras``, ``console``, ``injection`` and ``aids`` settings)."""
     camera_settings = cameras.settings_from_config(cfg.cameras)
     names = camera_settings.names if camera_settings is not None else ()
     rec = cfg.recording
@@ -40,8 +42,11 @@ def build_hooks(cfg: SessionConfig) -> list[SessionHook]:
     camera_hook = cameras.CameraHook(camera_settings) if camera_settings is not None else None
     if camera_hook is not None:
         hooks.append(camera_hook)
+    ghost = PredictiveDisplay() if cfg.aids.on("predict") else None
+    if ghost is not None:
+        hooks.append(ghost)
     if not cfg.headless and cfg.console.enabled:
-        hooks.append(ConsoleHook(camera_hook, cfg.console.rate_hz))
+        hooks.append(ConsoleHook(camera_hook, cfg.console.rate_hz, ghost=ghost, stereo_view=cfg.aids.stereo_view))
     hooks.append(StopHook())
     return hooks
 

@@ -26,6 +26,7 @@ from app.core.feedback import Feedback
 from app.core.observation import Observation
 from drivers.base import Driver, Health, HealthState
 from drivers.master_arm.calibration import Calibration, capture
+from drivers.master_arm.clutch import Clutch
 from drivers.master_arm.force_feedback import ForceFeedbackLaw
 from drivers.master_arm.protocol import N_ENCODERS, Deframer, Frame, FrameError, decode_frame, word_angle_counts
 from drivers.master_arm.protocol import word_error as encoder_error
@@ -94,6 +95,7 @@ class MasterArmDriver(Driver):
         self._armed = False
         self._channels = np.zeros(0, dtype=int)  # encoder channels the calibration uses
         self._connected_t = -np.inf
+        self.clutch = Clutch(self.lower, self.upper)  # bit 2 of the buttons: drivers/master_arm/clutch.py
 
     # -- connection ---------------------------------------------------------------------------------------
     def connect(self) -> None:
@@ -266,8 +268,10 @@ class MasterArmDriver(Driver):
         actuate = self._last.actuate
         self._armed = self._armed or not actuate  # a fresh press is needed after connect or a fault
         enable = actuate and self._armed
-        targets = np.clip(self.calibration.targets(self._angles), self.lower, self.upper)  # (n,) [rad]
-        gripper = (Gripper.OPEN if self._last.tool else Gripper.CLOSE) if enable else Gripper.HOLD
+        targets = self.clutch.targets(np.clip(self.calibration.targets(self._angles), self.lower, self.upper),
+                                      self._last.buttons)  # (n,) [rad], frozen while the clutch is held
+        gripper = (Gripper.OPEN if self._last.tool else Gripper.CLOSE) if enable and not self.clutch.held \
+            else Gripper.HOLD
         stamp = now_s - (time.monotonic() - self._arrival_t)
         return OperatorCommand(timestamp_s=stamp, enable=enable, mode=Mode.JOINT_POSITION,
                                joint_targets=tuple(targets), gripper=gripper, source=self.name)
@@ -281,8 +285,9 @@ class MasterArmDriver(Driver):
         if not self.downlink.writer.due(t):
             return
         enabled = (not self._fault and self._armed and self._buttons_valid and self._last is not None
-                   and self._last.actuate)
-        q_master = self.calibration.targets(self._angles)  # (n,) [rad], not clipped: the wall grows past the limit
+                   and self._last.actuate and not self.clutch.held)  # clutched: the master moves freely
+        # (n,) [rad], not clipped: the wall grows past the limit; shifted by the clutch's master-to-slave offset
+        q_master = self.calibration.targets(self._angles) + self.clutch.offset
         self.downlink.send(self._serial, feedback, self.calibration, q_master, enabled, t)
 
     def feedback_state(self) -> dict[str, float]:
