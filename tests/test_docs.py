@@ -4,6 +4,7 @@ commands (the second is what CI runs), and its three "add a ..." examples work a
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -86,22 +87,35 @@ def test_readme_is_short_and_starts_with_the_demo_and_the_ci_test_command() -> N
 
 
 def _readme_example(marker: str) -> dict[str, object]:
-    """Run the README's Python example whose first line names ``marker`` and return its namespace."""
+    """Run the README's Python example whose first line names ``marker`` and return its namespace.
+
+    ``dont_inherit``: without this file's ``from __future__ import annotations`` the example's dataclass annotations
+    stay real types, as they are when the example is saved as its own module.
+    """
     (block,) = [b for b in _code_blocks(README.read_text(), "python") if marker in b.splitlines()[0]]
     namespace: dict[str, object] = {"__name__": marker}
-    exec(compile(block, f"README.md ({marker})", "exec"), namespace)  # our own README's example
+    exec(compile(block, f"README.md ({marker})", "exec", dont_inherit=True), namespace)  # our own README's example
     return namespace
 
 
-def test_the_readme_driver_example_holds_the_dead_man_and_sways() -> None:
-    driver = _readme_example("drivers/sway.py")["PLUGIN"].create(None)
+def test_the_readme_driver_example_holds_the_dead_man_and_sways_by_its_flag() -> None:
+    from app.core.errors import ConfigError
+    from drivers.base import DriverContext
+
+    example = _readme_example("drivers/sway.py")
+    plugin, config_class = example["PLUGIN"], example["SwayConfig"]
+    ctx = DriverContext(("j1",), np.zeros(1), np.ones(1), np.zeros(1))
+    assert plugin.make(ctx).amplitude == 0.5, "no config: the defaults"
+    driver = plugin.make(replace(ctx, config=config_class(amplitude=0.3)))
     assert driver.health.state == "disconnected"
     driver.connect()
     cmd = driver.poll(np.pi / 2, None)
     assert driver.health.state == "ok" and cmd.enable and cmd.timestamp_s == np.pi / 2
-    assert cmd.twist == pytest.approx((0.5, 0.0, 0.0, 0.0, 0.0, 0.0))
+    assert cmd.twist == pytest.approx((0.3, 0.0, 0.0, 0.0, 0.0, 0.0))
     driver.disconnect()
     assert driver.health.state == "disconnected"
+    with pytest.raises(ConfigError, match="--sway-amplitude"):
+        config_class(amplitude=2.0)
 
 
 def test_the_readme_resolver_example_serves_the_twist() -> None:
@@ -118,7 +132,7 @@ def test_the_readme_world_example_runs_to_success_with_the_scripted_operator() -
     from app.core.config import SessionConfig
     from app.session.loop import Session
 
-    world = _readme_example("worlds/block.py")["PLUGIN"].create()
+    world = _readme_example("worlds/block.py")["PLUGIN"].make()
     with Session(SessionConfig(world="empty", actuators="ideal", duration_s=15.0), world=world) as session:
         metrics = session.run()
     assert metrics["end_reason"] == "success" and metrics["success"], metrics["task"]
