@@ -124,8 +124,8 @@ def test_worked_example_is_the_dissertations_design() -> None:
     assert [i.driver for i in plan.interfaces] == ["master_arm", "gamepad", "phone"]
     assert [t.world for t in plan.tasks] == ["pin_place", "hoist_chain"]
     mk1, mk2 = plan.rounds
-    assert plan.interface(mk1, "joystick").flags == ("--mapping", "mk1")
-    assert plan.interface(mk2, "joystick").flags == ("--mapping", "mk2")
+    assert plan.interface(mk1, "joystick").flags == ("--gamepad-mapping", "mk1")
+    assert plan.interface(mk2, "joystick").flags == ("--gamepad-mapping", "mk2")
     assert plan.round_participants(mk2) == ["P2"] and len(plan.round_participants(mk1)) == 5
     assert SkillProfile().on(plan.interface(mk1, "master_arm")).reaction_delay_ms == pytest.approx(420.0)
 
