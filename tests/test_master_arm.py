@@ -292,7 +292,7 @@ def test_a_reused_calibration_waits_for_a_valid_reading_of_every_encoder(tmp_pat
 def test_a_broken_calibration_file_says_how_to_redo_it(tmp_path: Path, link: MasterArmLink) -> None:
     path = tmp_path / "bad.json"
     path.write_text('{"version": 1, "joints": {"elbow": {}}}')
-    with pytest.raises(ConfigError, match="--recalibrate"):
+    with pytest.raises(ConfigError, match="--master-recalibrate"):
         link.connect(link.driver(calibration_path=path))
 
 
@@ -328,7 +328,7 @@ def test_emulator_command_line_prints_the_port_and_streams_frames() -> None:
            "--fault", "crc:0.2"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, text=True)
     try:
-        port = proc.stdout.readline().split("--serial-port ")[1].strip()
+        port = proc.stdout.readline().split("--master-port ")[1].strip()
         driver = MasterArmDriver(("a", "b"), -np.ones(2), np.ones(2), np.zeros(2), port=port)
         driver.connect()
         time.sleep(0.3)

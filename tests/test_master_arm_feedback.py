@@ -273,7 +273,7 @@ def test_the_emulator_prints_the_downlink_it_receives() -> None:
     cmd = [sys.executable, "-m", "drivers.master_arm.emulator", "--duration", "1.5", "--hold", "5", "--noise", "0"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, text=True)
     try:
-        port = proc.stdout.readline().split("--serial-port ")[1].strip()
+        port = proc.stdout.readline().split("--master-port ")[1].strip()
         driver = MasterArmDriver(("a", "b"), -np.ones(2), np.ones(2), np.zeros(2), port=port)
         driver.connect()
         driver.send_feedback(Feedback(0.0, LightState("actuated", "orange", (255, 140, 0)), in_contact=True))

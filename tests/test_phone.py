@@ -248,7 +248,7 @@ def test_command_timestamp_is_when_the_reading_arrived(phone) -> None:
 def test_bind_failure_says_what_to_do(phone) -> None:
     driver, _ = phone
     other = PhoneDriver("127.0.0.1", driver.address[1])
-    with pytest.raises(DriverError, match="--udp-port"):
+    with pytest.raises(DriverError, match="--phone-port"):
         other.connect()
 
 

@@ -188,7 +188,7 @@ def test_listening_on_every_interface_without_a_key_is_said_loudly(caplog) -> No
     with caplog.at_level(logging.WARNING, logger="drivers.phone.driver"):
         driver.connect()
     try:
-        assert "without --pair-key" in caplog.text and "open to the network" in driver.health.message
+        assert "without --phone-pair-key" in caplog.text and "open to the network" in driver.health.message
     finally:
         driver.disconnect()
 

@@ -89,9 +89,10 @@ class SafetyLayer:
         if not np.all(self.upper > self.lower) or not np.all(self.velocity_limit > 0):
             raise ConfigError("safety limits need lower < upper and velocity_limit > 0 for every joint")
         if not 0.0 <= self.margin_rad < 0.5 * float(np.min(self.upper - self.lower)):
-            raise ConfigError(f"margin_rad must lie in [0, half the smallest joint range), got {self.margin_rad}")
+            raise ConfigError(f"--limit-margin must lie in [0, half the smallest joint range) [rad], got "
+                              f"{self.margin_rad}; pass a smaller margin")
         if not 0.0 <= self.sigma_stop < self.sigma_slow:
-            raise ConfigError(f"need 0 <= sigma_stop < sigma_slow, got {self.sigma_stop}, {self.sigma_slow}")
+            raise ConfigError(f"need 0 <= --sigma-stop < --sigma-slow, got {self.sigma_stop}, {self.sigma_slow}")
 
     def resolve(self, resolver: Resolver, problem: ResolverInput) -> tuple[SafetyResult, int]:
         """Run ``resolver`` on ``problem`` under every limiter; returns the result and the chosen candidate."""

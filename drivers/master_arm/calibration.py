@@ -3,7 +3,7 @@
 ``target [rad] = zero_rad + sign * scale * wrap(counts - offset_counts) * 2 pi / 1024``, with ``wrap`` into
 [-512, 512) counts. The offset is captured at start with the master arm held at the slave's start pose (its
 ``home``, the zero pose for the HMM arm), the seed's zeroing routine; sign and scale are edited by hand in the
-file and kept when the offsets are recaptured (``--recalibrate``).
+file and kept when the offsets are recaptured (``--master-recalibrate``).
 """
 
 from __future__ import annotations
@@ -100,7 +100,7 @@ class Calibration:
     @classmethod
     def load(cls, path: Path, joint_names: tuple[str, ...]) -> Calibration:
         """Read a calibration file for an arm with ``joint_names``; ConfigError says what is wrong and how to redo."""
-        redo = f"fix {path} or pass --recalibrate to capture a new one"
+        redo = f"fix {path} or pass --master-recalibrate to capture a new one"
         try:
             doc = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:

@@ -2,7 +2,7 @@
 
 Streams protocol frames (see :mod:`drivers.master_arm.protocol`) from a scripted joint motion (or the
 keyboard) into a pseudo-terminal it opens (or a given serial port) and prints the port to pass to
-``--serial-port``. Fault SPEC is ``KIND[:ARG][@START[+DURATION]]`` (times [s] since start; default always):
+``--master-port``. Fault SPEC is ``KIND[:ARG][@START[+DURATION]]`` (times [s] since start; default always):
 ``crc``, ``flip``, ``garbage``, ``drop`` (ARG: probability per frame, default 1), ``cof``, ``parity`` (ARG: the
 encoder index, required) and ``stall`` (send nothing). Example: ``--fault crc:0.1 --fault cof:3@2+1``.
 
@@ -236,7 +236,7 @@ def main(argv: list[str]) -> int:
               "pseudo-terminal", file=sys.stderr)
         return 2
     print(f"master-arm emulator: {args.rate:g} Hz on {out.name}; connect with --driver master_arm "
-          f"--serial-port {out.name}", flush=True)
+          f"--master-port {out.name}", flush=True)
     streamer = Streamer(emulator, out, args.rate, monitor).start()
     old_tty = None
     if keyboard is not None:

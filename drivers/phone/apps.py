@@ -4,7 +4,7 @@
 - SensaGram's JSON sensor events (:mod:`drivers.phone.sensagram`), told apart by their ``type`` key;
 - Sensorstream IMU+GPS CSV lines, layout v1 or v2 (:mod:`drivers.phone.sensorstream`).
 
-Neither app carries buttons or a sequence number, so neither can be signed: with ``--pair-key`` only the
+Neither app carries buttons or a sequence number, so neither can be signed: with ``--phone-pair-key`` only the
 project format is accepted.
 """
 
@@ -33,5 +33,5 @@ def decode_datagram(data: bytes, key: bytes | None) -> PhoneSample:
             return parse_sensagram(doc)
         return parse_project(doc)
     if key is not None:
-        raise PacketRejected("schema", "with --pair-key only the project's JSON packets are accepted")
+        raise PacketRejected("schema", "with --phone-pair-key only the project's JSON packets are accepted")
     return parse_sensorstream(text)

@@ -59,12 +59,12 @@ class PhoneDriver(Driver):
                  max_packet_bytes: int = 2048, max_datagrams_per_poll: int = 64,
                  status: StatusSchedule | None = None) -> None:
         if not 0 <= port <= 65535:
-            raise DriverError(f"phone: UDP port must be in 0..65535, got {port}")
+            raise DriverError(f"phone: --phone-port must be in 0..65535, got {port}")
         if not 0 < watchdog_s < math.inf or not max_packet_bytes > 0 or not max_datagrams_per_poll > 0:
             raise DriverError("phone: watchdog_s [s] must be finite and > 0, max_packet_bytes and "
                               "max_datagrams_per_poll > 0")
         if pair_key is not None and len(pair_key) < 8:
-            raise DriverError("phone: --pair-key must be at least 8 bytes; use a long random string")
+            raise DriverError("phone: --phone-pair-key must be at least 8 bytes; use a long random string")
         self.bind, self.port, self.pair_key = bind, port, pair_key
         self.mapper = PhoneMapper(mapping, orientation_gain)
         self.stale_after_s = watchdog_s
@@ -107,13 +107,15 @@ class PhoneDriver(Driver):
         except (OSError, OverflowError) as exc:
             sock.close()
             raise DriverError(f"cannot listen for the phone on UDP {self.bind}:{self.port}: {exc}. Choose another "
-                              "--udp-port, free this one, or check --udp-bind is an address of this machine") from exc
+                              "--phone-port, free this one, or check --phone-bind is an address of this machine"
+                              ) from exc
         sock.setblocking(False)
         self._sock = sock
         if self.open_to_network:
-            log.warning("phone: listening on every interface (--udp-bind %s) without --pair-key: the first sender "
-                        "on the network pairs, and anyone may take over after %g s of silence. Use --pair-key, or "
-                        "--udp-bind 127.0.0.1 for this machine only", self.bind or "''", self.stale_after_s)
+            log.warning("phone: listening on every interface (--phone-bind %s) without --phone-pair-key: the first "
+                        "sender on the network pairs, and anyone may take over after %g s of silence. Use "
+                        "--phone-pair-key, or --phone-bind 127.0.0.1 for this machine only", self.bind or "''",
+                        self.stale_after_s)
 
     def disconnect(self) -> None:
         if self._sock is not None:
@@ -249,7 +251,7 @@ class PhoneDriver(Driver):
         if peer is None:
             drops = {k: v for k, v in self._counts.items() if k not in NOT_DROPS}
             hint = f"; dropped {sum(drops.values())}, most {max(drops, key=drops.get)}" if drops else ""
-            lan = " (open to the network: no --pair-key)" if self.open_to_network else ""
+            lan = " (open to the network: no --phone-pair-key)" if self.open_to_network else ""
             return Health(HealthState.DISCONNECTED, f"phone: waiting for packets on UDP {host}:{port}{lan}{hint}")
         if not self._fresh:
             missing = self.readings.missing()
