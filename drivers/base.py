@@ -15,6 +15,8 @@ Contract, checked by :func:`drivers.conformance.check_driver` (run over every re
 5. Optional abilities have defaults here; override what the device has:
 
    - ``finished`` (False): a scripted or replayed operator is done, and the session ends;
+   - ``live`` (False): input from a person in real time (its watchdogs count wall-clock time), so the loop is
+     paced to the wall clock, headless or not;
    - ``estopped`` (False): the device's e-stop is latched (the status lights show it);
    - ``raw_state() -> dict[str, float]`` ({}): the device inputs as read, recorded under ``/input/<driver>/<name>``;
    - ``counters() -> dict[str, int]`` ({}): validation counters, merged into the metrics;
@@ -92,6 +94,10 @@ class Driver(ABC):
         name: the registered name; stale_after_s: age [s] after which its input must yield no motion.
         finished: the driver has nothing more to send (the session ends); estopped: its e-stop is latched.
         console_keys: pygame key names the driver wants from the operator console (see ``on_console_keys``).
+        live: the input comes from a person on a device in real time, with wall-clock watchdogs (gamepad,
+            phone, master arm, ...): the loop then runs paced to the wall clock even headless, so that
+            simulated time never outruns them. False (the default): a script or a replay, which may run as
+            fast as the machine can.
     """
 
     name: str = ""
@@ -99,6 +105,7 @@ class Driver(ABC):
     finished: bool = False
     estopped: bool = False
     console_keys: tuple[str, ...] = ()
+    live: bool = False
 
     @abstractmethod
     def connect(self) -> None:

@@ -28,6 +28,7 @@ class KeyboardDriver(Driver):
     """Task-space jogging from the keyboard at a live speed scale."""
 
     name = "keyboard"
+    live = True  # a person in real time: the loop is paced to the wall clock
     stale_after_s = 1e9  # the keyboard state is read every poll; it never goes stale
 
     def __init__(self, window_size: tuple[int, int] = (640, 120)) -> None:

@@ -151,6 +151,7 @@ class SpaceMouseDriver(Driver):
     """6-D mouse jogging: the cap's push and twist are the task twist, the left button the dead-man."""
 
     name = "spacemouse"
+    live = True  # a person in real time: the loop is paced to the wall clock
 
     def __init__(self, config: SpaceMouseConfig | None = None,
                  opener: Callable[[], tuple[HidDevice, str]] = open_first_spacemouse) -> None:

@@ -169,7 +169,8 @@ class SessionConfig(Settings):
                                        unit="rad/s", gt=0, le=10)
     duration_s: float | None = setting(60.0, "--duration", "session length (default: until the driver finishes; "
                                        "60 s cap headless)", unit="s", gt=0, le=1e7, cli_default=None)
-    headless: bool = setting(True, "--headless", "no windows; run as fast as possible", cli_default=False)
+    headless: bool = setting(True, "--headless", "no windows; run as fast as possible (at the wall clock with a live "
+                              "device)", cli_default=False)
     gui: bool = setting(False, "--gui", "open PyBullet's GUI (interactive mode)")
     seed: int = setting(0, "--seed", "RNG seed for the world and sensor noise", ge=0, le=2**32 - 1)
     record_path: Path | None = setting(None, "--record", "write a Rerun .rrd recording", metavar="PATH")

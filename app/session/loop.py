@@ -3,7 +3,8 @@
 advances time.
 
 Headless sessions run as fast as they can and are deterministic (same inputs, same seed: bit-identical
-joint trajectories); interactive sessions are paced to the wall clock and count overruns.
+joint trajectories); interactive sessions, and every session whose driver is ``live`` (a person on a device,
+whose watchdogs count wall-clock time), are paced to the wall clock and count overruns.
 """
 
 from __future__ import annotations
@@ -282,12 +283,19 @@ class Session:
         return self.metrics.summary(self.time_s, self.timer, self.observation.q, counts, wall_time_s, end_reason,
                                     parts)
 
+    @property
+    def paced(self) -> bool:
+        """True when :meth:`run` keeps loop time to the wall clock: interactive, or the device is ``live`` (its
+        wall-clock watchdogs must see the time the arm moves), headless or not."""
+        return not self.cfg.headless or bool(self.device.live)
+
     def run(self) -> dict[str, Any]:
         """Tick until the duration passes, the world's task succeeds (headless), the driver finishes or a hook
         asks to stop (Ctrl-C ends cleanly too); returns the metrics."""
         cfg = self.cfg
         n_ticks = None if cfg.duration_s is None else round(cfg.duration_s * cfg.loop_hz)
         bar = ProgressBar(cfg.duration_s) if cfg.progress and cfg.headless and cfg.duration_s else None
+        paced = self.paced
         wall0 = time.perf_counter()
         reason = "duration"
         try:
@@ -302,7 +310,7 @@ class Session:
                 if self.driver.finished:
                     reason = "driver_finished"
                     break
-                if not cfg.headless:
+                if paced:
                     lag = self.time_s - (time.perf_counter() - wall0)
                     if lag > 0:
                         time.sleep(lag)

@@ -26,6 +26,7 @@ class GamepadDriver(Driver):
     """Task-space and joint jogging from an SDL game controller through a :class:`Mapping`."""
 
     name = "gamepad"
+    live = True  # a person in real time: the loop is paced to the wall clock
 
     def __init__(self, mapping: Mapping, joint_names: tuple[str, ...]) -> None:
         if not joint_names:

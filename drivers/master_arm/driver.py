@@ -43,6 +43,7 @@ class MasterArmDriver(Driver):
     """
 
     name = "master_arm"
+    live = True  # a person in real time: the loop is paced to the wall clock
 
     def __init__(self, joint_names: tuple[str, ...], lower: np.ndarray, upper: np.ndarray, home: np.ndarray,
                  port: str, baud: int = 115200, calibration_path: Path | None = None, recalibrate: bool = False,

@@ -48,6 +48,7 @@ class PhoneDriver(Driver):
     """
 
     name = "phone"
+    live = True  # a person in real time: the loop is paced to the wall clock
     console_keys: tuple[str, ...] = CONSOLE_KEYS
 
     def __init__(self, bind: str = "127.0.0.1", port: int = 5555, pair_key: bytes | None = None,
