@@ -55,7 +55,18 @@ class MasterArmLink:
         finally:
             streamer.stop()
             self.t_s = max(self.t_s, streamer.elapsed_s)
-            self._t0 = time.monotonic() - self.t_s
+            self.sync_clock()
+
+    def sync_clock(self) -> None:
+        """Let the microcontroller clock run on from :attr:`t_s` with the wall clock (after a streamer stopped)."""
+        self._t0 = time.monotonic() - self.t_s
+
+    def write_frame(self, angles: np.ndarray, buttons: int) -> None:
+        """Write one clean frame with ``angles`` [rad] (7,) and ``buttons`` without polling (a session polls)."""
+        self.pose.angles = np.asarray(angles, dtype=float)
+        self.pose.buttons = buttons
+        self.t_s = max(self.t_s + 1e-4, time.monotonic() - self._t0)
+        assert self.port.write(self.emulator.wire_bytes(self.t_s)), "the pty buffer is full: nobody reads it"
 
     def send(self, driver: MasterArmDriver, data: bytes) -> OperatorCommand | None:
         """Write ``data`` and poll until the driver has read all of it; returns the last command."""
