@@ -13,6 +13,7 @@ BENCHMARKS: Registry[Callable[[list[str]], int]] = Registry("benchmark", {
     "worlds": "app.tools.bench.worlds:main",
     "feedback": "app.tools.bench.feedback:main",
     "sweep": "app.tools.sweep.bench:main",
+    "soak": "app.tools.bench.soak:main",
 })
 
 
