@@ -48,8 +48,13 @@ class Sim:
         c.setPhysicsEngineParameter(fixedTimeStep=physics_dt_s, numSubSteps=num_substeps,
                                     deterministicOverlappingPairs=1)
         self.floor_id = c.loadURDF("plane.urdf")
-        self.arm_id = c.loadURDF(str(robot.urdf_path), useFixedBase=True,
-                                 flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        try:
+            self.arm_id = c.loadURDF(str(robot.urdf_path), useFixedBase=True,
+                                     flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        except pybullet.error as exc:
+            c.disconnect()
+            raise ModelError(f"--urdf {robot.urdf_path}: PyBullet cannot load it ({exc}); check its meshes and "
+                             "XML") from None
         index = {c.getJointInfo(self.arm_id, i)[1].decode(): i for i in range(c.getNumJoints(self.arm_id))}
         link_index = {c.getJointInfo(self.arm_id, i)[12].decode(): i for i in range(c.getNumJoints(self.arm_id))}
         missing = [name for name in robot.joint_names if name not in index]

@@ -7,6 +7,11 @@ part of the resolver. Vectors over the chain are ordered root to tool, shape (n,
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,6 +35,54 @@ class Pose:
         return pin.Quaternion(self.rotation).coeffs().copy()
 
 
+def load_urdf(path: Path) -> pin.Model:
+    """The pinocchio model of the URDF at ``path``; a missing, unreadable or malformed file is a one-line
+    :class:`ModelError` naming ``--urdf`` and the parser's first complaint (urdfdom prints its reasons on the
+    process's stderr, and pinocchio's ValueError says only "not a valid URDF model")."""
+    if path.is_dir():
+        raise ModelError(f"--urdf {path} is a folder; pass the arm's .urdf file")
+    if not path.is_file():
+        raise ModelError(f"--urdf {path} does not exist; pass an existing .urdf file")
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(1 << 20)
+    except OSError as exc:
+        raise ModelError(f"--urdf {path} cannot be read ({exc.strerror or exc}); pass a readable .urdf file") from None
+    if b"<robot" not in head:
+        raise ModelError(f"--urdf {path} is not a URDF (no <robot> element in its first megabyte); pass the arm's "
+                         ".urdf file")
+    failure: Exception | None = None
+    with _native_stderr() as said:
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (ValueError, RuntimeError) as exc:
+            failure = exc
+    if failure is None:
+        if said:  # the parser's warnings about a file it accepted
+            sys.stderr.write("\n".join(said) + "\n")
+        return model
+    reasons = [line.split("Error:", 1)[1].strip() for line in said if "Error:" in line]
+    why = reasons[0] if reasons else str(failure).strip() or type(failure).__name__
+    raise ModelError(f"--urdf {path} is not a valid URDF: {why}; fix its XML or pass another file") from None
+
+
+@contextlib.contextmanager
+def _native_stderr() -> Iterator[list[str]]:
+    """Capture what native code writes to file descriptor 2 into the yielded list (its lines, filled on exit)."""
+    lines: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            lines.extend(tmp.read().decode("utf-8", "replace").splitlines())
+
+
 class RobotModel:
     """The arm's chain from the URDF root to ``tool_link``.
 
@@ -45,9 +98,7 @@ class RobotModel:
     def __init__(self, urdf_path: str | Path, tool_link: str, home: np.ndarray | None = None) -> None:
         self.urdf_path = Path(urdf_path)
         self.tool_link = tool_link
-        if not self.urdf_path.is_file():
-            raise ModelError(f"URDF {self.urdf_path} does not exist; pass an existing file with --urdf")
-        full = pin.buildModelFromUrdf(str(self.urdf_path))
+        full = load_urdf(self.urdf_path)
         if not full.existFrame(tool_link):
             links = sorted({f.name for f in full.frames if f.type == pin.FrameType.BODY})
             raise ModelError(f"link {tool_link!r} is not in {self.urdf_path.name}; choose --tool-link from: "
@@ -119,7 +170,7 @@ class RobotModel:
         """
         ref = {"world": pin.LOCAL_WORLD_ALIGNED, "tool": pin.LOCAL}.get(frame)
         if ref is None:
-            raise ValueError(f"frame must be 'world' or 'tool', got {frame!r}")
+            raise ModelError(f"Jacobian frame must be 'world' or 'tool', got {frame!r}")
         return pin.computeFrameJacobian(self.model, self.data, q, self.tool_frame, ref)
 
     def pose_and_jacobian(self, q: np.ndarray) -> tuple[Pose, np.ndarray]:
