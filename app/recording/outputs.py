@@ -26,19 +26,33 @@ from app.core.errors import ConfigError
 
 
 def check_writable(path: Path, flag: str) -> None:
-    """Raise a one-line :class:`ConfigError` naming ``flag`` unless ``path`` can be written as a regular file."""
+    """Raise a one-line :class:`ConfigError` naming ``flag`` unless ``path`` can be written as a regular file:
+    a file is created and removed in its nearest existing folder (permissions alone do not tell: root may
+    "write" to /proc, where no file can be made)."""
     if path.is_dir():
         raise ConfigError(f"{flag} {path} is a folder; pass a file path")
     if path.exists() and not path.is_file():
         raise ConfigError(f"{flag} {path} is not a regular file (a device or a socket); pass a file path")
+    if path.is_file() and not os.access(path, os.W_OK):
+        raise ConfigError(f"{flag} {path} is read-only; pass another path or make it writable")
     parent = path.parent
     for ancestor in (parent, *parent.parents):
         if ancestor.exists():
             if not ancestor.is_dir():
                 raise ConfigError(f"{flag} {path}: {ancestor} is a file, not a folder; pass another path")
-            if not os.access(ancestor, os.W_OK | os.X_OK):
-                raise ConfigError(f"{flag} {path}: the folder {ancestor} is not writable; pass another path")
+            _probe(ancestor, path, flag)
             break
+
+
+def _probe(folder: Path, path: Path, flag: str) -> None:
+    """Create and remove a file in ``folder``; ConfigError naming ``flag`` when that fails."""
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".hmm-probe.", dir=folder)
+    except OSError as exc:
+        raise ConfigError(f"{flag} {path}: no file can be created in {folder} ({exc.strerror or exc}); pass "
+                          "another path") from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 def check_outputs(outputs: dict[str, Path | None], inputs: dict[str, Path | None],
@@ -72,8 +86,12 @@ class OutputLock:
 
     def __init__(self, path: Path, flag: str = "--record") -> None:
         self.path = path.with_name(path.name + ".lock")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self._fd: int | None = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self._fd: int | None = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise ConfigError(f"{flag} {path}: its lock file {self.path} cannot be created ({exc.strerror or exc}); "
+                              "pass another path") from None
         try:
             fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -104,6 +122,9 @@ def write_json_atomic(path: Path, data: Any, flag: str = "--metrics-out") -> Non
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)  # as an ordinary new file, not mkstemp's 0600
         with os.fdopen(fd, "w") as fh:
             fh.write(json.dumps(data, indent=2) + "\n")
             fh.flush()
