@@ -12,6 +12,7 @@ health states and ``finished`` after the last entry, so the session ends where t
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -83,6 +84,30 @@ class ReplayDriver(Driver):
             return None  # nothing recorded since the last entry handed out
         self._next = index + 1
         return self.log.commands[index]
+
+
+HEADER_FLAGS = {"world": "--world", "loop_hz": "--loop-hz", "poll_hz": "--poll-hz"}  # header key -> session flag
+
+
+def check_header(log: CommandLog, source: Path, session: dict[str, object], joints: int) -> None:
+    """Refuse a replay whose session differs from the recorded one where the replay cannot be faithful: the
+    world, the loop and poll rates (``session``: header key -> this session's value) and the arm's joint count.
+    The one-line ConfigError names the flag to change; keys the header lacks (a hand-written log) pass."""
+    header = log.header
+    for key, flag in HEADER_FLAGS.items():
+        recorded = header.get(key)
+        if recorded is None or recorded == session.get(key):
+            continue
+        if isinstance(recorded, int | float) and isinstance(session.get(key), int | float) and math.isclose(
+                recorded, session[key], rel_tol=1e-12):
+            continue
+        was, now = (f"{v:g}" if isinstance(v, int | float) else str(v) for v in (recorded, session.get(key)))
+        raise ConfigError(f"--replay-from {source} was recorded with {flag} {was}, this session runs {flag} {now}; "
+                          f"pass {flag} {was} to replay it")
+    recorded_joints = header.get("joints")
+    if recorded_joints is not None and recorded_joints != joints:
+        raise ConfigError(f"--replay-from {source} was recorded on an arm of {recorded_joints} joints, this --urdf "
+                          f"has {joints}; pass the original --urdf (and --tool-link) to replay it")
 
 
 def _create(ctx: DriverContext) -> ReplayDriver:

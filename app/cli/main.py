@@ -14,7 +14,7 @@ from pathlib import Path
 
 from app.cli.parser import parse_config
 from app.core.config import SessionConfig
-from app.core.errors import DisplayError, HmmError
+from app.core.errors import ConfigError, DisplayError, HmmError
 from app.core.registry import Registry
 
 
@@ -71,6 +71,7 @@ def check_session_outputs(cfg: SessionConfig) -> None:
     from app.actuation.actuators.config import HydraulicConfig
     from app.core.command_log import default_log_path, resolve_log_path
     from app.recording.outputs import check_outputs
+    from app.session.output_guard import check_space
     from drivers.replay import ReplayConfig
 
     log = cfg.recording.commands_out
@@ -84,6 +85,24 @@ def check_session_outputs(cfg: SessionConfig) -> None:
         inputs["--hydraulics-config"] = Path(cfg.actuator_config.config_path)
     check_outputs({"--record": cfg.record_path, "--commands-out": log, "--metrics-out": cfg.metrics_path}, inputs,
                   overwrite=cfg.recording.overwrite, existing_refused=("--record", "--commands-out"))
+    full = check_space({"--record": cfg.record_path, "--commands-out": log})
+    if full is not None:
+        raise ConfigError(full)
+
+
+def check_replay(cfg: SessionConfig) -> None:
+    """With ``--driver replay``: refuse a command log recorded in another world, at other rates or on an arm
+    with another joint count (a one-line error naming the flag; :func:`drivers.replay.check_header`)."""
+    from drivers.replay import ReplayConfig, check_header
+
+    if not isinstance(cfg.driver_config, ReplayConfig) or cfg.driver_config.replay_from is None:
+        return
+    from app.core.command_log import read_log
+    from app.robot.robot_model import RobotModel
+
+    source = Path(cfg.driver_config.replay_from)
+    session = {"world": cfg.world, "loop_hz": cfg.loop_hz, "poll_hz": cfg.poll_hz}
+    check_header(read_log(source), source, session, RobotModel(cfg.urdf, cfg.tool_link).n)
 
 
 def run_session(cfg: SessionConfig) -> dict:
@@ -94,6 +113,7 @@ def run_session(cfg: SessionConfig) -> dict:
     from app.session.loop import Session
 
     check_session_outputs(cfg)
+    check_replay(cfg)
     lock = OutputLock(cfg.record_path) if cfg.record_path is not None else None  # one session per recording
     try:
         hooks = build_hooks(cfg)
@@ -101,9 +121,12 @@ def run_session(cfg: SessionConfig) -> dict:
         try:
             with Session(cfg, hooks=hooks) as session:
                 metrics = session.run()
+            if session.output_error is not None:  # a disk filled (the run ended there) or the recording's end
+                metrics.update(output_error=session.output_error, end_reason="output_error")
             if cfg.metrics_path is not None:  # written before compacting, so a signal there still leaves metrics
                 write_json_atomic(cfg.metrics_path, metrics)
-            finish_recording(cfg)  # compacts the .rrd in place unless --no-compact
+            if session.output_error is None:
+                finish_recording(cfg)  # compacts the .rrd in place unless --no-compact
         finally:
             shutdown.restore(previous)
     finally:
@@ -142,4 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:  # a signal before the session started
         return 130
+    if metrics.get("output_error"):  # the outputs up to the failure and the metrics were kept
+        print(f"error: {metrics['output_error']}", file=sys.stderr)
+        return 1
     return 130 if metrics["end_reason"] == "interrupted" else 0  # stopped by a signal: complete outputs, exit 130

@@ -33,6 +33,11 @@ class DriverError(HmmError):
     """An operator-interface driver cannot connect or has failed; the message says what to check."""
 
 
+class OutputError(HmmError):
+    """An output (recording, command log, metrics) stopped being writable mid-run (a full disk, a file-size
+    limit, an I/O error); the message names the flag, the cause and what was kept."""
+
+
 class DisplayError(HmmError):
     """Interactive mode was asked for on a machine without a display."""
 

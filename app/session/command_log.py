@@ -10,6 +10,7 @@ from typing import Any
 from app.core.command_log import FORMAT, VERSION, command_to_dict
 from app.session.context import SessionInfo, TickContext
 from app.session.hooks import SessionHook
+from app.session.output_guard import describe
 
 
 class CommandLogHook(SessionHook):
@@ -22,8 +23,11 @@ class CommandLogHook(SessionHook):
 
     def on_start(self, info: SessionInfo) -> None:
         cfg = info.cfg
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        except OSError as exc:
+            raise describe(exc, "--commands-out", self.path) from None
         self._health = ""
         header = {"format": FORMAT, "version": VERSION, "loop_hz": cfg.loop_hz, "poll_hz": cfg.poll_hz,
                   "stale_after_s": info.stale_after_s, "driver": cfg.driver, "world": cfg.world,
@@ -32,7 +36,11 @@ class CommandLogHook(SessionHook):
         self._write(header)
 
     def _write(self, data: dict[str, Any]) -> None:
-        os.write(self._fd, (json.dumps(data, separators=(",", ":")) + "\n").encode())
+        """One line with one ``os.write``; a failed write (a full disk) is an OutputError naming the log."""
+        try:
+            os.write(self._fd, (json.dumps(data, separators=(",", ":")) + "\n").encode())
+        except OSError as exc:
+            raise describe(exc, "--commands-out", self.path) from None
 
     def after_tick(self, ctx: TickContext) -> None:
         line: dict[str, Any] = {"t": ctx.time_s - ctx.dt_s, "c": command_to_dict(ctx.command)}

@@ -18,8 +18,9 @@ from app.actuation.actuators import ACTUATORS, Actuator, JointCommand
 from app.control.resolvers import make_resolver
 from app.control.safety import SafetyLayer, SafetyResult
 from app.core.command import Gripper, Mode, OperatorCommand, stop_command
+from app.core.command_log import default_log_path
 from app.core.config import SessionConfig
-from app.core.errors import CommandError
+from app.core.errors import CommandError, OutputError
 from app.core.feedback import Feedback
 from app.core.observation import Observation
 from app.recording.recorder import Recorder
@@ -31,6 +32,7 @@ from app.session.hooks import SessionHook
 from app.session.injection import InjectedDriver, inject
 from app.session.lights import LightsConfig, StatusLights
 from app.session.metrics import SessionMetrics
+from app.session.output_guard import OutputGuard, describe
 from app.session.progress import ProgressBar
 from app.session.schema import latency_scalars, loop_scalars, prefixed
 from app.session.task import TaskMonitor, TaskTick
@@ -102,6 +104,10 @@ class Session:
         self.timer = CycleTimer(cfg.loop_dt_s)
         self.metrics = SessionMetrics(cfg, robot.velocity_limit)
         self._recording = cfg.record_path is not None
+        log = cfg.recording.commands_out or (default_log_path(cfg.record_path) if self._recording else None)
+        self.guard = OutputGuard({"--record": cfg.record_path, "--commands-out": log,
+                                  "--metrics-out": cfg.metrics_path})
+        self.output_error: str | None = None  # why an output stopped being writable (the run ended there)
         if self._recording:
             self.sink = RecordingSink(Recorder(cfg.record_path, robot.urdf_path, robot.joint_names,
                                                list(self.sim.finger_names)))
@@ -277,6 +283,8 @@ class Session:
         if self.link is not None:
             parts.append(self.link.metrics())
         parts += [hook.metrics() for hook in self.hooks]
+        if self.output_error is not None:
+            parts.append({"output_error": self.output_error})
         gate = self.gate
         counts = {"rejected_commands": gate.rejected_commands, "missing_commands": gate.missing_commands,
                   "driver_errors": gate.driver_errors}
@@ -300,7 +308,18 @@ class Session:
         reason = "duration"
         try:
             while n_ticks is None or self._tick < n_ticks:
-                self.tick()
+                try:
+                    self.tick()
+                except OutputError as exc:
+                    problem: str | None = str(exc)
+                except OSError as exc:  # a hook's or the sink's write failed: a full disk, a size limit, I/O
+                    problem = str(describe(exc, "an output", getattr(exc, "filename", None)))
+                else:
+                    problem = self.guard.check(self.time_s, self.sink.problem)
+                if problem is not None:
+                    self._output_failed(problem)
+                    reason = "output_error"
+                    break
                 if self._stop_reason is not None:
                     reason = "interrupted"
                     break
@@ -324,8 +343,15 @@ class Session:
             bar.close()
         return self.summary(time.perf_counter() - wall0, reason)
 
+    def _output_failed(self, problem: str) -> None:
+        """Log why an output failed (an ``output_error`` event) and keep it for the metrics."""
+        if self.output_error is None:
+            self.output_error = problem
+            self.event("output_error", problem, "error")
+
     def close(self) -> None:
-        """Close the hooks, disconnect the driver, finish the recording, close the physics client (idempotent)."""
+        """Close the hooks, disconnect the driver, finish the recording, close the physics client (idempotent).
+        A recording that cannot be finished (its disk filled) sets :attr:`output_error` instead of raising."""
         started, self._started = self._started, []
         try:
             for hook in started:
@@ -339,8 +365,14 @@ class Session:
                 if self.task is not None:
                     self.task.close()
                 sink, self.sink = self.sink, NullSink()
-                sink.close()
-                self.sim.close()
+                try:
+                    sink.close()
+                except (RuntimeError, OSError) as exc:  # Rerun's writer died, or the final write failed
+                    if self.output_error is None:
+                        self.output_error = (f"--record {self.cfg.record_path} could not be finished ({exc}); "
+                                             "it is incomplete: free some space and run 'python main.py repair'")
+                finally:
+                    self.sim.close()
 
     def __enter__(self) -> Session:
         return self

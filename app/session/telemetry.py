@@ -18,6 +18,8 @@ import numpy as np
 from app.recording.recorder import Recorder
 from worlds.primitives import Shape
 
+WRITER_CHECK_S = 0.002  # [s] longest wait of RecordingSink.problem
+
 
 class TelemetrySink(Protocol):
     """What hooks and loop stages may log (the Recorder's logging methods, plus the tick's scalar row)."""
@@ -106,6 +108,10 @@ class NullSink:
         """Discard the tick's row (the loop ends every tick with this)."""
         return None
 
+    def problem(self) -> str | None:
+        """Nothing can fail."""
+        return None
+
     def close(self) -> None:
         """Nothing to finish."""
         return None
@@ -162,6 +168,17 @@ class RecordingSink:
         and the scalars gathered since the last tick."""
         row, self._row = self._row, {}
         self.recorder.tick(time_s, np.concatenate([q, np.full(self.recorder.n_fingers, finger_travel_m)]), row)
+
+    def problem(self) -> str | None:
+        """Why the recording file stopped being written (Rerun's file writer ends on a write error and only logs
+        it), or None while it is healthy. Waits at most a few milliseconds."""
+        try:
+            self.recorder.rec.flush(timeout_sec=WRITER_CHECK_S)
+        except RuntimeError as exc:
+            if "timed out" in str(exc):  # still writing: busy, not broken
+                return None
+            return f"Rerun's file writer failed ({exc}; its reason is logged above)"
+        return None
 
     def close(self) -> None:
         """Finish the recording file."""
