@@ -88,10 +88,12 @@ class SafetyLayer:
                               f"{self.upper.shape}, velocity_limit {self.velocity_limit.shape}")
         if not np.all(self.upper > self.lower) or not np.all(self.velocity_limit > 0):
             raise ConfigError("safety limits need lower < upper and velocity_limit > 0 for every joint")
-        if not 0.0 <= self.margin_rad < 0.5 * float(np.min(self.upper - self.lower)):
-            raise ConfigError(f"margin_rad must lie in [0, half the smallest joint range), got {self.margin_rad}")
+        half = 0.5 * float(np.min(self.upper - self.lower))
+        if not 0.0 <= self.margin_rad < half:
+            raise ConfigError(f"--limit-margin {self.margin_rad:g} rad must lie in [0, {half:.4g}) rad: below half the "
+                              "smallest joint range of this arm; pass a smaller --limit-margin")
         if not 0.0 <= self.sigma_stop < self.sigma_slow:
-            raise ConfigError(f"need 0 <= sigma_stop < sigma_slow, got {self.sigma_stop}, {self.sigma_slow}")
+            raise ConfigError(f"--sigma-stop ({self.sigma_stop:g}) must lie in [0, --sigma-slow ({self.sigma_slow:g}))")
 
     def resolve(self, resolver: Resolver, problem: ResolverInput) -> tuple[SafetyResult, int]:
         """Run ``resolver`` on ``problem`` under every limiter; returns the result and the chosen candidate."""

@@ -63,7 +63,8 @@ def resolve_log_path(path: Path) -> Path:
     if path.suffix == ".rrd":
         path = default_log_path(path)
     if not path.is_file():
-        raise ConfigError(f"command log {path} does not exist; pass the .commands.jsonl a recorded session wrote "
+        what = "is a folder" if path.is_dir() else "does not exist"
+        raise ConfigError(f"command log {path} {what}; pass the .commands.jsonl a recorded session wrote "
                           "next to its .rrd (sessions write it with --record or --commands-out)")
     return path
 

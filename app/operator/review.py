@@ -71,7 +71,8 @@ def main(argv: list[str]) -> int:
     p.add_argument("file", type=Path, help="the .rrd recording to open")
     args = p.parse_args(argv)
     if not args.file.is_file():
-        raise ConfigError(f"{args.file} does not exist; pass a recording written with --record")
+        what = "is a folder" if args.file.is_dir() else "does not exist"
+        raise ConfigError(f"{args.file} {what}; pass a recording written with --record")
     command = [rerun_cli(), str(args.file)]
     if not has_display():
         print("no display here; open the recording on a machine with one:\n  " + " ".join(command))

@@ -151,7 +151,8 @@ def load_sessions(files: list[Path]) -> list[SessionRow]:
     sessions: dict[Path, SessionRow] = {}
     for path in files:
         if not path.is_file():
-            raise ConfigError(f"{path} does not exist; pass metrics files (--metrics-out) and/or .rrd recordings")
+            what = "is a folder" if path.is_dir() else "does not exist"
+            raise ConfigError(f"{path} {what}; pass metrics files (--metrics-out) and/or .rrd recordings")
         if path.suffix == ".rrd":
             metrics = _metrics_file(path)
             key = metrics or path

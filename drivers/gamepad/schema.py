@@ -42,7 +42,13 @@ def resolve_mapping_path(name_or_path: str) -> Path:
 def load_mapping(name_or_path: str) -> Mapping:
     """Load and validate a mapping; a malformed file raises ConfigError naming the file, line and reason."""
     path = resolve_mapping_path(name_or_path)
-    text = path.read_text(encoding="utf-8")
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path} is not a mapping: not UTF-8 text at byte {exc.start}; pass a TOML mapping "
+                          "file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path} cannot be read ({exc.strerror or exc}); pass a TOML mapping file") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

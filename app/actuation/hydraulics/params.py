@@ -6,6 +6,7 @@ values it changes (e.g. one ``[joints.elbow]`` table). Every number is SI: [Pa],
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from dataclasses import dataclass
@@ -119,14 +120,45 @@ def load_config(path: Path | None = None) -> dict[str, Any]:
         return table
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"hydraulics config {path} does not exist; pass an existing TOML file "
-                          f"(see {DEFAULTS_PATH} for the keys)")
+        what = "is a folder" if path.is_dir() else "does not exist"
+        raise ConfigError(f"--hydraulics-config {path} {what}; pass a TOML file (see {DEFAULTS_PATH} for the keys)")
     try:
         with path.open("rb") as f:
             user = tomllib.load(f)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"--hydraulics-config {path} is not UTF-8 text (byte {exc.start}); pass a TOML "
+                          "file") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"hydraulics config {path} is not valid TOML: {exc}") from exc
+        raise ConfigError(f"--hydraulics-config {path} is not valid TOML: {exc}") from None
+    _check_known(user, table, "", path)
     return _merge(table, user) | {"user_joints": sorted(user.get("joints", {}))}
+
+
+OPTIONAL_KEYS = {"encoders": ("offset_ticks",), "valve": DRIVE_KEYS}  # valid keys the defaults do not set
+
+
+def _check_known(user: dict[str, Any], defaults: dict[str, Any], where: str, path: Path) -> None:
+    """Refuse keys and tables the defaults do not have (a misspelt ``[encoder]`` would be ignored silently).
+    Checked elsewhere: joint names (once the arm is known) and the keys of a joint or the gripper (drive_spec), a
+    controller's gains (its signature); the controller names are checked here."""
+    if where == "joints":
+        return
+    for key, value in user.items():
+        name = f"{where}.{key}" if where else key
+        if key not in defaults:
+            if key in OPTIONAL_KEYS.get(where, ()) or where == "gripper":
+                continue
+            valid = sorted(set(defaults) | set(OPTIONAL_KEYS.get(where, ())))
+            close = difflib.get_close_matches(key, valid, n=1)
+            hint = f"did you mean {close[0]!r}? " if close else ""
+            kind = "table" if isinstance(value, dict) else "key"
+            raise ConfigError(f"--hydraulics-config {path}: unknown {kind} [{name}]; {hint}valid here: "
+                              f"{', '.join(valid)}")
+        if isinstance(value, dict) != isinstance(defaults[key], dict):
+            want = "a table" if isinstance(defaults[key], dict) else "a value"
+            raise ConfigError(f"--hydraulics-config {path}: [{name}] must be {want} (see {DEFAULTS_PATH.name})")
+        if isinstance(value, dict) and where != "controllers":
+            _check_known(value, defaults[key], name, path)
 
 
 def _positive(table: dict[str, Any], key: str, where: str, allow_zero: bool = False) -> float:

@@ -212,9 +212,12 @@ def parse_spec(data: dict, path: Path) -> SweepSpec:
 def load_spec(path: Path) -> SweepSpec:
     """Read and validate the spec file at ``path``."""
     if not path.is_file():
-        raise ConfigError(f"sweep spec {path} does not exist; write one (see docs/sweeps.md)")
+        what = "is a folder" if path.is_dir() else "does not exist"
+        raise ConfigError(f"sweep spec {path} {what}; pass a spec file (see docs/sweeps.md)")
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"sweep spec {path} is not UTF-8 text (byte {exc.start}); pass a TOML spec") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path} is not valid TOML ({exc}); fix the line it names") from None
     return parse_spec(data, path)
