@@ -18,6 +18,8 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 from app.core.errors import ConfigError, HmmError
@@ -36,6 +38,7 @@ def rerun_cli() -> str:
     return found
 
 
+WAKE_S = 0.05  # [s] longest wait for a Rerun child before signals are looked at again
 MAGIC = b"RRF"  # every Rerun stream (.rrd) starts with "RRF" and a format digit
 MIN_BYTES = 16  # the stream header alone; a shorter file holds nothing to recover
 
@@ -53,29 +56,70 @@ def check_recording(path: Path) -> None:
         raise ConfigError(f"{path} {what}; nothing was changed. Pass the .rrd a session wrote")
 
 
-def _run(argv: list[str], timeout_s: float) -> subprocess.CompletedProcess:
-    """Run the Rerun CLI; on Ctrl-C or a timeout the child is killed and waited for (no orphan)."""
+class SignalGuard:
+    """While active (main thread only), SIGINT and SIGTERM never raise mid-cleanup: the first kills the running
+    Rerun child, every one is remembered, and :meth:`check` raises KeyboardInterrupt once the caller may stop.
+    So a double Ctrl-C during a repair leaves no orphaned ``rerun rrd optimize`` and no partial copy."""
+
+    def __init__(self) -> None:
+        self.signals: list[str] = []
+        self.child: subprocess.Popen | None = None
+        self._previous: dict[int, object] = {}
+
+    def _handler(self, signum: int, frame: object) -> None:
+        self.signals.append(signal.Signals(signum).name)
+        if self.child is not None and self.child.poll() is None:
+            self.child.kill()
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt if a signal arrived."""
+        if self.signals:
+            raise KeyboardInterrupt(self.signals[0])
+
+    def __enter__(self) -> SignalGuard:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {sig: signal.signal(sig, self._handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._previous.items():
+            signal.signal(sig, old)
+
+
+def _run(argv: list[str], timeout_s: float, guard: SignalGuard | None = None) -> subprocess.CompletedProcess:
+    """Run the Rerun CLI in its own session (a terminal's Ctrl-C reaches only this process, which kills it);
+    on a timeout or a signal (``guard``) the child is killed and waited for: no orphan."""
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            stdin=subprocess.DEVNULL)
+                            stdin=subprocess.DEVNULL, start_new_session=True)
+    if guard is not None:
+        guard.child = proc
+    deadline = time.monotonic() + timeout_s
     try:
-        out, err = proc.communicate(timeout=timeout_s)
+        while True:  # short waits: a signal delivered to another thread runs its handler within WAKE_S
+            try:
+                out, err = proc.communicate(timeout=WAKE_S)
+                break
+            except subprocess.TimeoutExpired:
+                if time.monotonic() > deadline:
+                    raise
     except BaseException:
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-        try:
-            proc.kill()
-            proc.communicate()
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        proc.kill()
+        proc.communicate()
         raise
+    finally:
+        if guard is not None:
+            guard.child = None
+    if guard is not None:
+        guard.check()
     return subprocess.CompletedProcess(argv, proc.returncode, out, err)
 
 
-def optimize(src: Path, dst: Path, timeout_s: float = 600.0) -> None:
+def optimize(src: Path, dst: Path, timeout_s: float = 600.0, guard: SignalGuard | None = None) -> None:
     """``rerun rrd optimize SRC -o DST``, retried with ``--continue-on-error`` for a torn last message."""
     base = [rerun_cli(), "rrd", "optimize", str(src), "-o", str(dst)]
-    out = _run(base, timeout_s)
+    out = _run(base, timeout_s, guard)
     if out.returncode != 0:
-        out = _run([*base, "--continue-on-error"], timeout_s)
+        out = _run([*base, "--continue-on-error"], timeout_s, guard)
     if out.returncode != 0 or not dst.is_file():
         raise RepairError(f"rerun rrd optimize failed on {src} (exit {out.returncode}); {src} is unchanged:\n"
                           f"{out.stderr[-2000:]}")
@@ -110,20 +154,18 @@ def repair(src: Path, dst: Path | None = None, check_data: bool = True) -> Path:
         elif dst.exists():
             raise ConfigError(f"{dst} exists; choose another -o path or remove it first")
     out = src.with_suffix(".repairing.rrd") if dst is None else dst
-    try:
-        optimize(src, out)
-        if check_data and count_chunks(out) == 0:
-            raise RepairError(f"{src} holds no recorded data (it ends inside its header); it was left unchanged")
-    except BaseException:  # failed or interrupted: SRC is untouched, drop the partial copy
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    with SignalGuard() as guard:  # signals from here on kill the child and wait for the cleanup below
         try:
+            optimize(src, out, guard=guard)
+            if check_data and count_chunks(out) == 0:
+                raise RepairError(f"{src} holds no recorded data (it ends inside its header); it was left unchanged")
+            guard.check()
+        except BaseException:  # failed or interrupted: SRC is untouched, drop the partial copy
             out.unlink(missing_ok=True)
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-        raise
-    if dst is None:
-        out.replace(src)  # atomic: SRC is the old file or the repaired one, never neither
-        return src
+            raise
+        if dst is None:
+            out.replace(src)  # atomic: SRC is the old file or the repaired one, never neither
+            return src
     log = src.with_suffix(".commands.jsonl")
     if log.is_file() and not dst.with_suffix(".commands.jsonl").exists():
         shutil.copyfile(log, dst.with_suffix(".commands.jsonl"))
