@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from array import array
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from typing import Any
@@ -24,7 +25,7 @@ class SessionMetrics:
         self.late_ticks = 0
         self.limiter_ticks: Counter[str] = Counter()
         self.events: list[dict[str, Any]] = []
-        self.enabled_latency_s: list[float] = []  # input-to-valve latency [s] of the ticks with the dead-man held
+        self.enabled_latency_s = array("d")  # input-to-valve latency [s] of the ticks with the dead-man held
 
     def add_tick(self, commanded: np.ndarray, achieved: np.ndarray, qd: np.ndarray, limiter: str) -> None:
         """Commanded and achieved world twists (6,), measured joint speeds (n,) [rad/s], active limiter."""
@@ -40,7 +41,7 @@ class SessionMetrics:
 
     def latency_summary(self) -> dict[str, float] | None:
         """Mean, median, p95 and max [s] of the input-to-valve latency over the enabled ticks (None: none)."""
-        lat = np.asarray(self.enabled_latency_s)
+        lat = np.frombuffer(self.enabled_latency_s, dtype=float)
         if not lat.size:
             return None
         return {"mean": float(lat.mean()), "p50": float(np.percentile(lat, 50)),

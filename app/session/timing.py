@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from array import array
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -18,7 +19,7 @@ class CycleTimer:
         self.ticks = 0
         self.overruns = 0
         self._tick_start = 0.0
-        self.tick_times: list[float] = []
+        self.tick_times = array("d")  # [s] per tick: 8 bytes each, so an hour-long session holds ~3 MB
 
     @contextmanager
     def section(self, name: str) -> Iterator[None]:
@@ -47,7 +48,7 @@ class CycleTimer:
         n = max(self.ticks, 1)
         out = {f"{name}_us": 1e6 * total / n for name, total in self.totals.items()}
         if self.tick_times:
-            arr = np.asarray(self.tick_times)
+            arr = np.frombuffer(self.tick_times, dtype=float)
             out["tick_p50_us"] = float(1e6 * np.percentile(arr, 50))
             out["tick_p99_us"] = float(1e6 * np.percentile(arr, 99))
         return out

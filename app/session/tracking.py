@@ -14,7 +14,8 @@ class TwistTracking:
 
     def __init__(self, max_linear_mps: float, max_angular_radps: float) -> None:
         self.scale = 1.0 / np.array([max_linear_mps] * 3 + [max_angular_radps] * 3)
-        self.cosines: list[float] = []
+        self.cosine_sum = 0.0  # running sums, not per-tick lists: a session's memory stays flat
+        self.commanded_ticks = 0
         self.along = 0.0
         self.across = 0.0
 
@@ -28,13 +29,14 @@ class TwistTracking:
         along = float(a @ u)
         across = float(np.linalg.norm(a - along * u))
         an = float(np.linalg.norm(a))
-        self.cosines.append(along / an if an > 1e-12 else 0.0)
+        self.cosine_sum += along / an if an > 1e-12 else 0.0
+        self.commanded_ticks += 1
         self.along += max(along, 0.0)
         self.across += across
 
     def summary(self) -> dict[str, float | None]:
         """mean_cosine and off_axis_ratio (None when nothing was commanded)."""
-        if not self.cosines:
+        if not self.commanded_ticks:
             return {"mean_cosine": None, "off_axis_ratio": None}
         ratio = self.across / self.along if self.along > 0 else None
-        return {"mean_cosine": float(np.mean(self.cosines)), "off_axis_ratio": ratio}
+        return {"mean_cosine": self.cosine_sum / self.commanded_ticks, "off_axis_ratio": ratio}

@@ -3,10 +3,11 @@
 A seeded random-walk operator (:class:`RandomWalkOperator`) holds and releases the dead-man in stretches of
 0.5-5 s and wanders the stick (pulled back toward the tool's start position, so the arm stays in its
 workspace) for ``--minutes`` simulated minutes (default 60) of the default session (hydraulic backend,
-``--world`` empty) with ``--record`` on. Checked: no non-finite joint state or command, no exception. The
-resident set size (RSS) is sampled every ``--sample-s`` simulated seconds (default 60); reported: RSS after
-the first sample interval and at the end, the growth between them (goal < 10 %), the peak, the recording's
-size, wall time and real-time factor. Exit status 1 when a non-finite value or an error event was seen.
+``--world`` empty) with ``--record`` on (``--no-record``: without, for comparison). Checked: no non-finite
+joint state or command, no exception. The resident set size (RSS) is sampled every ``--sample-s`` simulated
+seconds (default 60); reported: RSS after the first sample interval and at the end, the growth between them
+(goal < 10 %), the peak, the recording's size, wall time and real-time factor. Exit status 1 when a
+non-finite value or an error event was seen.
 """
 
 from __future__ import annotations
@@ -114,19 +115,20 @@ class Soak(SessionHook):
 
 
 def soak(minutes: float, world: str = "empty", actuators: str = "hydraulic", seed: int = 0,
-         sample_s: float = 60.0) -> dict[str, float]:
-    """Run the soak session (module docstring) and return its figures (RSS in MB)."""
+         sample_s: float = 60.0, record: bool = True) -> dict[str, float]:
+    """Run the soak session (module docstring) and return its figures (RSS in MB); ``record=False`` runs the
+    same session without a recording (to tell the recording's memory from the loop's)."""
     with tempfile.TemporaryDirectory() as tmp:
-        record = Path(tmp) / "soak.rrd"
+        path = Path(tmp) / "soak.rrd"
         cfg = SessionConfig(world=world, actuators=actuators, duration_s=minutes * 60.0, seed=seed,
-                            record_path=record)
+                            record_path=path if record else None)
         hook = Soak(sample_s)
         driver = RandomWalkOperator(seed)
         wall0 = time.perf_counter()
         with Session(cfg, driver=driver, hooks=[hook]) as session:
             metrics = session.run()
         wall = time.perf_counter() - wall0
-        size_mb = record.stat().st_size / 1e6 if record.is_file() else float("nan")
+        size_mb = path.stat().st_size / 1e6 if path.is_file() else 0.0
     rss = [(t, b / 1e6) for t, b in hook.samples]
     after_first = rss[1][1] if len(rss) > 1 else rss[0][1]
     final = rss[-1][1]
@@ -149,12 +151,14 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--sample-s", type=float, default=60.0, help="RSS sample period of loop time [s] "
                         "(default 60)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-record", action="store_true", help="the same session without a recording (for "
+                        "comparison)")
     parser.add_argument("--json", type=Path, default=None, help="write the results as JSON")
     args = parser.parse_args(argv)
     for flag, value in (("--minutes", args.minutes), ("--sample-s", args.sample_s)):
         if not (math.isfinite(value) and value > 0):
             parser.error(f"{flag} must be a finite number > 0, got {value!r}")
-    results = soak(args.minutes, args.world, args.actuators, args.seed, args.sample_s)
+    results = soak(args.minutes, args.world, args.actuators, args.seed, args.sample_s, not args.no_record)
     print("| metric | value |\n|---|---|")
     for key, value in results.items():
         shown = value if isinstance(value, list | int) else format(value, ".3f")
