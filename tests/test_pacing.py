@@ -97,11 +97,13 @@ def test_a_headless_session_with_a_live_phone_stops_within_one_watchdog_of_simul
     assert speed.max() > 0.01  # the phone moved the arm while it streamed
     silent_sim_s = np.interp(phone.last_sent, wall, sim)  # loop time when the phone went silent
     assert silent_sim_s < sim[-1] - 2 * WATCHDOG_S  # the session ran on well past the silence
+    # a loop that fell behind the wall clock on a busy machine may catch up by as much as it lagged then
+    lag_s = max(0.0, (phone.last_sent - wall[0]) - (silent_sim_s - sim[0]))
     for what, when in (("acted on the phone's command", sim[enabled]),
                        ("moved at over 5 % of its peak speed", sim[speed > 0.05 * speed.max()])):
         after_s = when.max() - silent_sim_s
-        assert after_s <= WATCHDOG_S + 2 * cfg.loop_dt_s, f"the loop {what} {after_s:.3f} s of loop time after " \
-            "the phone went silent"
+        assert after_s <= WATCHDOG_S + 2 * cfg.loop_dt_s + lag_s, f"the loop {what} {after_s:.3f} s of loop time " \
+            f"after the phone went silent (lagging the wall clock by {lag_s:.3f} s then)"
     ahead_s = (sim - sim[0]) - (wall - wall[0])  # loop time ahead of the wall clock [s]
     assert ahead_s.max() <= 2 * cfg.loop_dt_s  # paced: the loop never runs ahead of the wall clock
     assert metrics["sim_time_s"] == pytest.approx(cfg.duration_s)
