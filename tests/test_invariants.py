@@ -2,11 +2,11 @@
 command no joint moves more than one encoder count, and no joint ever exceeds its URDF speed limit (measured
 joint speeds, not commanded ones), at rest and under random valid operator input.
 
-Each driver runs on its real transport (tests/invariant_rigs.py) for a few simulated seconds with the ideal
-backend, where the joint controller plays no part; each hydraulic controller runs 60 s at rest with a silent
-phone and a few seconds of random input replayed from a command log. A controller that breaks an invariant
-today is marked ``xfail(strict=True)``: the hydraulic controllers' hunting and speed cap are issue 14's fix
-(branch ``hydraulics``), and the mark comes off when it lands.
+Each driver runs on its real transport (tests/invariant_rigs.py; the checks: tests/invariant_checks.py) for a few
+simulated seconds with the ideal backend, where the joint controller plays no part; each hydraulic controller runs
+60 s at rest with a silent phone and a few seconds of random input replayed from a command log. A controller that
+breaks an invariant today is marked ``xfail(strict=True)``: the hydraulic controllers' hunting and speed cap are
+issue 14's fix (branch ``hydraulics``), and the mark comes off when it lands.
 """
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ import pytest
 from app.actuation.controllers import CONTROLLERS
 from app.core.config import SessionConfig
 from drivers import DRIVERS
-from tests.invariant_rigs import Input, RandomOperator, make_rig, run
+from tests.invariant_checks import Input, RandomOperator, run
+from tests.invariant_rigs import make_rig
 
 DT_S = 0.01
 SETTLE_IDEAL_S = 0.1  # [s] the ideal backend stops a moving joint within this after the dead-man is released
