@@ -3,7 +3,8 @@
 advances time.
 
 Headless sessions run as fast as they can and are deterministic (same inputs, same seed: bit-identical
-joint trajectories); interactive sessions are paced to the wall clock and count overruns.
+joint trajectories); interactive sessions, and every session whose driver is ``live`` (a person on a device,
+whose watchdogs count wall-clock time), are paced to the wall clock and count overruns.
 """
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ from app.actuation.actuators import ACTUATORS, Actuator, JointCommand
 from app.control.resolvers import make_resolver
 from app.control.safety import SafetyResult
 from app.core.command import Gripper, Mode, OperatorCommand, stop_command
+from app.core.command_log import default_log_path
 from app.core.config import SessionConfig
-from app.core.errors import CommandError
+from app.core.errors import CommandError, OutputError
 from app.core.feedback import Feedback
 from app.core.observation import Observation
 from app.recording.recorder import Recorder
@@ -32,6 +34,7 @@ from app.session.hooks import SessionHook
 from app.session.injection import InjectedDriver, inject
 from app.session.lights import LightsConfig, StatusLights
 from app.session.metrics import SessionMetrics
+from app.session.output_guard import OutputGuard, describe
 from app.session.pedal import with_pedal
 from app.session.progress import ProgressBar
 from app.session.schema import LIMITER_COLOURS, LIMITERS, latency_scalars, loop_scalars, prefixed
@@ -105,6 +108,10 @@ class Session:
         self.timer = CycleTimer(cfg.loop_dt_s)
         self.metrics = SessionMetrics(cfg, robot.velocity_limit)
         self._recording = cfg.record_path is not None
+        log = cfg.recording.commands_out or (default_log_path(cfg.record_path) if self._recording else None)
+        self.guard = OutputGuard({"--record": cfg.record_path, "--commands-out": log,
+                                  "--metrics-out": cfg.metrics_path})
+        self.output_error: str | None = None  # why an output stopped being writable (the run ended there)
         if self._recording:
             self.sink = RecordingSink(Recorder(cfg.record_path, robot.urdf_path, robot.joint_names,
                                                list(self.sim.finger_names)))
@@ -300,11 +307,19 @@ class Session:
         if self.link is not None:
             parts.append(self.link.metrics())
         parts += [hook.metrics() for hook in self.hooks]
+        if self.output_error is not None:
+            parts.append({"output_error": self.output_error})
         gate = self.gate
         counts = {"rejected_commands": gate.rejected_commands, "missing_commands": gate.missing_commands,
                   "driver_errors": gate.driver_errors}
         return self.metrics.summary(self.time_s, self.timer, self.observation.q, counts, wall_time_s, end_reason,
                                     parts)
+
+    @property
+    def paced(self) -> bool:
+        """True when :meth:`run` keeps loop time to the wall clock: interactive, or the device is ``live`` (its
+        wall-clock watchdogs must see the time the arm moves), headless or not."""
+        return not self.cfg.headless or bool(self.device.live)
 
     def run(self) -> dict[str, Any]:
         """Tick until the duration passes, the world's task succeeds (headless), the driver finishes or a hook
@@ -312,11 +327,23 @@ class Session:
         cfg = self.cfg
         n_ticks = None if cfg.duration_s is None else round(cfg.duration_s * cfg.loop_hz)
         bar = ProgressBar(cfg.duration_s) if cfg.progress and cfg.headless and cfg.duration_s else None
+        paced = self.paced
         wall0 = time.perf_counter()
         reason = "duration"
         try:
             while n_ticks is None or self._tick < n_ticks:
-                self.tick()
+                try:
+                    self.tick()
+                except OutputError as exc:
+                    problem: str | None = str(exc)
+                except OSError as exc:  # a hook's or the sink's write failed: a full disk, a size limit, I/O
+                    problem = str(describe(exc, "an output", getattr(exc, "filename", None)))
+                else:
+                    problem = self.guard.check(self.time_s, self.sink.problem)
+                if problem is not None:
+                    self._output_failed(problem)
+                    reason = "output_error"
+                    break
                 if self._stop_reason is not None:
                     reason = "interrupted"
                     break
@@ -326,7 +353,7 @@ class Session:
                 if self.driver.finished:
                     reason = "driver_finished"
                     break
-                if not cfg.headless:
+                if paced:
                     lag = self.time_s - (time.perf_counter() - wall0)
                     if lag > 0:
                         time.sleep(lag)
@@ -340,8 +367,15 @@ class Session:
             bar.close()
         return self.summary(time.perf_counter() - wall0, reason)
 
+    def _output_failed(self, problem: str) -> None:
+        """Log why an output failed (an ``output_error`` event) and keep it for the metrics."""
+        if self.output_error is None:
+            self.output_error = problem
+            self.event("output_error", problem, "error")
+
     def close(self) -> None:
-        """Close the hooks, disconnect the driver, finish the recording, close the physics client (idempotent)."""
+        """Close the hooks, disconnect the driver, finish the recording, close the physics client (idempotent).
+        A recording that cannot be finished (its disk filled) sets :attr:`output_error` instead of raising."""
         started, self._started = self._started, []
         try:
             for hook in started:
@@ -355,8 +389,14 @@ class Session:
                 if self.task is not None:
                     self.task.close()
                 sink, self.sink = self.sink, NullSink()
-                sink.close()
-                self.sim.close()
+                try:
+                    sink.close()
+                except (RuntimeError, OSError) as exc:  # Rerun's writer died, or the final write failed
+                    if self.output_error is None:
+                        self.output_error = (f"--record {self.cfg.record_path} could not be finished ({exc}); "
+                                             "it is incomplete: free some space and run 'python main.py repair'")
+                finally:
+                    self.sim.close()
 
     def __enter__(self) -> Session:
         return self

@@ -43,6 +43,7 @@ class RemoteDriver(Driver):
     """Commands of the controlling station (see module docstring). ``describe`` sets what ``info`` answers."""
 
     name = "remote"
+    live = True  # a person at the station, with a wall-clock watchdog: the serving session keeps the wall clock
 
     def __init__(self, settings: RemoteConfig | None = None, description: SessionDescription | None = None,
                  clock: Callable[[], float] = time.monotonic) -> None:

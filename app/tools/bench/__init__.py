@@ -15,6 +15,7 @@ BENCHMARKS: Registry[Callable[[list[str]], int]] = Registry("benchmark", {
     "sweep": "app.tools.sweep.bench:main",
     "remote": "app.tools.bench.remote:main",
     "tracking": "app.tools.bench.hydraulic_goals:main",
+    "soak": "app.tools.bench.soak:main",
 })
 
 
