@@ -151,10 +151,10 @@ def run_session(cfg: SessionConfig, driver: Driver | None = None, hooks: list[Se
               f"{_shown(100 * metrics['max_joint_speed_ratio'], '.0f')}% of limit; "
               f"rejected commands {metrics['rejected_commands']}")
     if cfg.world != "empty":
-        print(f"task: success {metrics['success']}, completion {metrics['completion_time_s']} s, time to grasp "
-              f"{metrics['time_to_grasp_s']} s, tool path {_shown(metrics['tool_path_m'], '.2f')} m, collisions "
-              f"{metrics['collisions']}, peak contact {_shown(metrics['peak_contact_force_N'], '.0f')} N, "
-              f"drops {metrics['drops']}")
+        print(f"task: success {metrics['success']}, completion {_shown(metrics['completion_time_s'], '.2f')} s, "
+              f"time to grasp {_shown(metrics['time_to_grasp_s'], '.2f')} s, tool path "
+              f"{_shown(metrics['tool_path_m'], '.2f')} m, collisions {metrics['collisions']}, peak contact "
+              f"{_shown(metrics['peak_contact_force_N'], '.0f')} N, drops {metrics['drops']}")
     if cfg.metrics_path is not None:
         print(f"metrics: {cfg.metrics_path}")
     if cfg.record_path is not None:
