@@ -37,12 +37,12 @@ from app.operator.console_window import (
     DIM,
     DRIVER_STRIP_H,
     FG,
-    LABEL_BG,
     LINE_H,
     ROW_H,
     STATUS_W,
     WARN,
     ConsoleLayout,
+    TextPainter,
 )
 from app.operator.stereo_view import StereoView
 from app.session.context import SessionInfo, TickContext
@@ -50,7 +50,7 @@ from app.session.hooks import SessionHook
 from app.session.predict import PredictiveDisplay
 
 
-class ConsoleHook(SessionHook):
+class ConsoleHook(SessionHook, TextPainter):
     """The pygame console (see module docstring).
 
     Args:
@@ -126,36 +126,6 @@ class ConsoleHook(SessionHook):
         self.held = frozenset(held)
 
     # -- drawing ------------------------------------------------------------------------------------------
-    def _glyph(self, text: str, colour: tuple[int, int, int]) -> object:
-        key = (text, colour)
-        surf = self._glyphs.get(key)
-        if surf is None:  # most labels repeat from one redraw to the next: render each once
-            if len(self._glyphs) > 512:
-                self._glyphs.clear()
-            surf = self._glyphs[key] = self.font.render(text, True, colour)
-        return surf
-
-    def _fit(self, text: str, width: int) -> str:
-        """``text`` cut (with "...") to at most ``width`` [px] in the console font."""
-        if self.font.size(text)[0] <= width:
-            return text
-        while text and self.font.size(text + "...")[0] > width:
-            text = text[:-1]
-        return text + "..."
-
-    def _text(self, text: str, pos: tuple[int, int], colour: tuple[int, int, int] = FG,
-              width: int = STATUS_W - 20) -> None:
-        """Draw one line at ``pos``, cut to ``width`` [px] so it never runs into the next column."""
-        self.screen.blit(self._glyph(self._fit(text, width), colour), pos)
-
-    def _label(self, text: str, pos: tuple[int, int], colour: tuple[int, int, int] = FG) -> None:
-        """Text over a camera picture, on a dark translucent box."""
-        surf = self._glyph(text, colour)
-        box = self._pg.Surface((surf.get_width() + 8, surf.get_height() + 4), self._pg.SRCALPHA)
-        box.fill(LABEL_BG)
-        self.screen.blit(box, (pos[0] - 4, pos[1] - 2))
-        self.screen.blit(surf, pos)
-
     def _camera_tiles(self) -> None:
         pg, size = self._pg, self.layout.tile
         names = self.cameras.settings.names if self.cameras is not None else ()

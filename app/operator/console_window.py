@@ -88,7 +88,41 @@ class ConsoleView:
     banner: str = ""
 
 
-class ConsoleWindow:
+class TextPainter:
+    """Text drawing shared by the console windows: needs ``screen``, ``font``, ``_glyphs`` (a dict) and ``_pg``."""
+
+    def _glyph(self, text: str, colour: tuple[int, int, int]) -> object:
+        key = (text, colour)
+        surf = self._glyphs.get(key)
+        if surf is None:  # most labels repeat from one redraw to the next: render each once
+            if len(self._glyphs) > 512:
+                self._glyphs.clear()
+            surf = self._glyphs[key] = self.font.render(text, True, colour)
+        return surf
+
+    def _fit(self, text: str, width: int) -> str:
+        """``text`` cut (with "...") to at most ``width`` [px] in the console font."""
+        if self.font.size(text)[0] <= width:
+            return text
+        while text and self.font.size(text + "...")[0] > width:
+            text = text[:-1]
+        return text + "..."
+
+    def _text(self, text: str, pos: tuple[int, int], colour: tuple[int, int, int] = FG,
+              width: int = STATUS_W - 20) -> None:
+        """Draw one line at ``pos``, cut to ``width`` [px] so it never runs into the next column."""
+        self.screen.blit(self._glyph(self._fit(text, width), colour), pos)
+
+    def _label(self, text: str, pos: tuple[int, int], colour: tuple[int, int, int] = FG) -> None:
+        """Text over a camera picture, on a dark translucent box."""
+        surf = self._glyph(text, colour)
+        box = self._pg.Surface((surf.get_width() + 8, surf.get_height() + 4), self._pg.SRCALPHA)
+        box.fill(LABEL_BG)
+        self.screen.blit(box, (pos[0] - 4, pos[1] - 2))
+        self.screen.blit(surf, pos)
+
+
+class ConsoleWindow(TextPainter):
     """The pygame window (module docstring). ``keys``: key names a driver wants, passed held to ``on_keys``."""
 
     def __init__(self, cameras: tuple[str, ...], joint_names: tuple[str, ...], lower: np.ndarray, upper: np.ndarray,
@@ -138,36 +172,6 @@ class ConsoleWindow:
             self.held = frozenset(held)
             self._on_keys(self.held)
         return closed
-
-    def _glyph(self, text: str, colour: tuple[int, int, int]) -> object:
-        key = (text, colour)
-        surf = self._glyphs.get(key)
-        if surf is None:  # most labels repeat from one redraw to the next: render each once
-            if len(self._glyphs) > 512:
-                self._glyphs.clear()
-            surf = self._glyphs[key] = self.font.render(text, True, colour)
-        return surf
-
-    def _fit(self, text: str, width: int) -> str:
-        """``text`` cut (with "...") to at most ``width`` [px] in the console font."""
-        if self.font.size(text)[0] <= width:
-            return text
-        while text and self.font.size(text + "...")[0] > width:
-            text = text[:-1]
-        return text + "..."
-
-    def _text(self, text: str, pos: tuple[int, int], colour: tuple[int, int, int] = FG,
-              width: int = STATUS_W - 20) -> None:
-        """Draw one line at ``pos``, cut to ``width`` [px] so it never runs into the next column."""
-        self.screen.blit(self._glyph(self._fit(text, width), colour), pos)
-
-    def _label(self, text: str, pos: tuple[int, int], colour: tuple[int, int, int] = FG) -> None:
-        """Text over a camera picture, on a dark translucent box."""
-        surf = self._glyph(text, colour)
-        box = self._pg.Surface((surf.get_width() + 8, surf.get_height() + 4), self._pg.SRCALPHA)
-        box.fill(LABEL_BG)
-        self.screen.blit(box, (pos[0] - 4, pos[1] - 2))
-        self.screen.blit(surf, pos)
 
     def _camera_tiles(self, tiles: tuple[CameraTile, ...]) -> None:
         pg, shown, size = self._pg, {t.name: t for t in tiles}, self.layout.tile
