@@ -56,7 +56,9 @@ class Recorder:
                  flush_every: int = 20, application_id: str = "hmm_teleop", flush_interval_s: float = 0.08) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
-        self.rec = rr.RecordingStream(application_id)
+        # Rerun's batcher would hold chunks for up to 200 ms of wall time (seconds of simulated time in a fast
+        # headless run); ours are already blocks of ticks, so hand them to the file sink within 8 ms
+        self.rec = rr.RecordingStream(application_id, batcher_config=rr.ChunkBatcherConfig.LOW_LATENCY())
         self.rec.save(path, default_blueprint=default_blueprint())
         self._urdf_path = urdf_path
         self._log_arm()
@@ -77,6 +79,7 @@ class Recorder:
         self._rotation: deque[str] = deque([ARM_ENTITY])  # entities in the order they are sent
         self._known = {ARM_ENTITY}
         self._last_s = -np.inf  # [s] time of the last tick kept
+        self._synced_s = 0.0  # [s] time of the last tick whose sends were flushed to the file
         self._states = self.contents.states  # state-index entities, declared before the first tick
         self._state_now: dict[str, tuple[int, float]] = {}  # state entity -> (index, since [s])
 
@@ -107,6 +110,9 @@ class Recorder:
             self.flush()
         elif dt > 0:
             self._flush_rotating(dt)
+        if time_s - self._synced_s >= self.flush_interval_s - 1e-9:
+            self.rec.flush()  # what was sent reaches the file: a SIGKILL loses at most one flush interval
+            self._synced_s = time_s
 
     def arm_pose(self, time_s: float, joint_values: np.ndarray) -> None:
         """Buffer the arm's joint values (chain [rad] then fingers [m]) at ``time_s`` [s] without telemetry,
