@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 __all__ = ["ARM_ENTITY", "JointKinematics", "Recorder", "default_blueprint"]
 
 ARM_ENTITY = "/arm/joint_transforms"
+SYNC_TIMEOUT_S = 0.05  # [s] wall time a periodic flush may wait for the file writer
 SCALARS_DESCRIPTOR = rr.Scalars.descriptor_scalars()
 LEVELS = {"info": rr.TextLogLevel.INFO, "warn": rr.TextLogLevel.WARN, "error": rr.TextLogLevel.ERROR}
 
@@ -80,6 +81,7 @@ class Recorder:
         self._known = {ARM_ENTITY}
         self._last_s = -np.inf  # [s] time of the last tick kept
         self._synced_s = 0.0  # [s] time of the last tick whose sends were flushed to the file
+        self._writer_failed = False  # Rerun's file writer stopped (a full disk): no more syncing
         self._states = self.contents.states  # state-index entities, declared before the first tick
         self._state_now: dict[str, tuple[int, float]] = {}  # state entity -> (index, since [s])
 
@@ -110,9 +112,12 @@ class Recorder:
             self.flush()
         elif dt > 0:
             self._flush_rotating(dt)
-        if time_s - self._synced_s >= self.flush_interval_s - 1e-9:
-            self.rec.flush()  # what was sent reaches the file: a SIGKILL loses at most one flush interval
+        if time_s - self._synced_s >= self.flush_interval_s - 1e-9 and not self._writer_failed:
             self._synced_s = time_s
+            try:  # what was sent reaches the file: a SIGKILL loses at most one flush interval
+                self.rec.flush(timeout_sec=SYNC_TIMEOUT_S)
+            except RuntimeError as exc:  # a busy disk times out (keep going); a dead writer is reported by
+                self._writer_failed = "timed out" not in str(exc)  # the session's output guard (sink.problem)
 
     def arm_pose(self, time_s: float, joint_values: np.ndarray) -> None:
         """Buffer the arm's joint values (chain [rad] then fingers [m]) at ``time_s`` [s] without telemetry,
