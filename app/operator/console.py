@@ -28,7 +28,6 @@ import cv2
 import numpy as np
 
 from app.core.errors import ConfigError
-from app.core.feedback import LightState
 from app.operator.aid_view import AidPanel
 from app.operator.cameras.hook import CameraHook
 from app.operator.console_window import (
@@ -151,24 +150,6 @@ class ConsoleHook(SessionHook, TextPainter):
             self.aids.draw_ghost(pg, self.screen, rect, self.cameras.views.get(name))
             self._label(f"{name}  {1e3 * (self._tick.time_s - t):.0f} ms old", (rect.x + 8, rect.y + 6))
 
-    def _light(self, light: LightState, label: str, x: int, y: int) -> None:
-        self._pg.draw.circle(self.screen, light.rgb, (x + 16, y + 16), 14)
-        self._text(f"{label}: {light.state} ({light.colour})", (x + 40, y + 2), width=STATUS_W - 60)
-        if light.reason:
-            self._text(light.reason, (x + 40, y + 20), DIM, width=STATUS_W - 60)
-
-    def _joint_bars(self, x: int, y: int) -> None:
-        pg = self._pg
-        q = self._tick.observation.q
-        frac = (q - self.lower) / (self.upper - self.lower)  # (n,) position within the range
-        for i, name in enumerate(self.joint_names):
-            row = y + ROW_H * i
-            near = min(frac[i], 1 - frac[i]) < self.warn_fraction
-            self._text(name, (x, row), WARN if near else FG, width=115)
-            pg.draw.rect(self.screen, DIM, (x + 120, row + 3, 200, 10), 1)
-            pos = int(np.clip(frac[i], 0, 1) * 196)
-            pg.draw.rect(self.screen, WARN if near else (80, 200, 120), (x + 120 + pos, row + 1, 4, 14))
-
     def draw(self, tick: TickContext) -> None:
         """Redraw the whole console for ``tick``: status lines in the left column, joint bars in the right."""
         pg, cmd, lay = self._pg, tick.command, self.layout
@@ -191,7 +172,7 @@ class ConsoleHook(SessionHook, TextPainter):
         pg.draw.rect(self.screen, (80, 160, 255), (x, bar_y, int((STATUS_W - 40) * np.clip(status.progress, 0, 1)), 10))
         aids, ghost = self.aids.status(tick)
         self._text(aids, (x, bar_y + 16))
-        self._joint_bars(lay.bars_x, lay.status_y)
+        self._joint_bars(tick.observation.q, lay.bars_x, lay.status_y)
         if ghost:
             self._text(ghost, (lay.bars_x, lay.status_y + ROW_H * len(self.joint_names) + 8), width=BARS_W - 20)
         pg.display.flip()

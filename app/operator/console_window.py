@@ -89,7 +89,8 @@ class ConsoleView:
 
 
 class TextPainter:
-    """Text drawing shared by the console windows: needs ``screen``, ``font``, ``_glyphs`` (a dict) and ``_pg``."""
+    """Drawing shared by the console windows (text, lights, joint bars): needs ``screen``, ``font``, ``_glyphs``
+    (a dict), ``_pg``, ``joint_names``, ``lower``/``upper`` [rad] (n,) and ``warn_fraction``."""
 
     def _glyph(self, text: str, colour: tuple[int, int, int]) -> object:
         key = (text, colour)
@@ -120,6 +121,23 @@ class TextPainter:
         box.fill(LABEL_BG)
         self.screen.blit(box, (pos[0] - 4, pos[1] - 2))
         self.screen.blit(surf, pos)
+
+    def _light(self, light: LightState, label: str, x: int, y: int) -> None:
+        self._pg.draw.circle(self.screen, light.rgb, (x + 16, y + 16), 14)
+        self._text(f"{label}: {light.state} ({light.colour})", (x + 40, y + 2), width=STATUS_W - 60)
+        if light.reason:
+            self._text(light.reason, (x + 40, y + 20), DIM, width=STATUS_W - 60)
+
+    def _joint_bars(self, q: np.ndarray, x: int, y: int) -> None:
+        pg = self._pg
+        frac = (q - self.lower) / (self.upper - self.lower)  # (n,) position within the range
+        for i, name in enumerate(self.joint_names):
+            row = y + ROW_H * i
+            near = min(frac[i], 1 - frac[i]) < self.warn_fraction
+            self._text(name, (x, row), WARN if near else FG, width=115)
+            pg.draw.rect(self.screen, DIM, (x + 120, row + 3, 200, 10), 1)
+            pos = int(np.clip(frac[i], 0, 1) * 196)
+            pg.draw.rect(self.screen, WARN if near else (80, 200, 120), (x + 120 + pos, row + 1, 4, 14))
 
 
 class ConsoleWindow(TextPainter):
@@ -190,23 +208,6 @@ class ConsoleWindow(TextPainter):
                 self._tiles[name] = cached
             self.screen.blit(cached[1], rect)
             self._label(f"{name}  {1e3 * tile.age_s:.0f} ms old", (rect.x + 8, rect.y + 6))
-
-    def _light(self, light: LightState, label: str, x: int, y: int) -> None:
-        self._pg.draw.circle(self.screen, light.rgb, (x + 16, y + 16), 14)
-        self._text(f"{label}: {light.state} ({light.colour})", (x + 40, y + 2), width=STATUS_W - 60)
-        if light.reason:
-            self._text(light.reason, (x + 40, y + 20), DIM, width=STATUS_W - 60)
-
-    def _joint_bars(self, q: np.ndarray, x: int, y: int) -> None:
-        pg = self._pg
-        frac = (q - self.lower) / (self.upper - self.lower)  # (n,) position within the range
-        for i, name in enumerate(self.joint_names):
-            row = y + ROW_H * i
-            near = min(frac[i], 1 - frac[i]) < self.warn_fraction
-            self._text(name, (x, row), WARN if near else FG, width=115)
-            pg.draw.rect(self.screen, DIM, (x + 120, row + 3, 200, 10), 1)
-            pos = int(np.clip(frac[i], 0, 1) * 196)
-            pg.draw.rect(self.screen, WARN if near else (80, 200, 120), (x + 120 + pos, row + 1, 4, 14))
 
     def draw(self, v: ConsoleView) -> None:
         """Redraw the whole window for ``v``: status lines in the left column, joint bars in the right."""
