@@ -115,6 +115,8 @@ def test_render_process_gives_the_same_images_as_the_loop() -> None:
 def test_recording_has_layout_camera_frames_and_schema_paths(tmp_path) -> None:
     from rerun.chunk import RrdReader
 
+    from app.recording.read import read_series
+
     cams = CameraConfig(cameras="tracking", render_in="loop", renderer="tiny", size_px=(96, 64))
     rrd = tmp_path / "cams.rrd"
     cfg = SessionConfig(actuators="ideal", duration_s=1.0, record_path=rrd, cameras=cams)
@@ -132,10 +134,11 @@ def test_recording_has_layout_camera_frames_and_schema_paths(tmp_path) -> None:
     for name in ("track", "tool"):
         assert "Pinhole:image_from_camera" in components[f"/cameras/{name}/image"]
         assert "Transform3D:translation" in components[f"/cameras/{name}"]
+    series = read_series(rrd)
     for path in ("/telemetry/lights/interface", "/telemetry/lights/manipulator", "/telemetry/latency/video_s",
                  "/telemetry/latency/input_to_valve_s", "/telemetry/cameras/track/mount", "/telemetry/joints/q",
                  "/telemetry/command/twist", "/telemetry/tool/twist"):
-        assert "Scalars:scalars" in components[path], path
+        assert len(series[path][0]) >= 100, path  # every tick of 1 s at 100 Hz
     assert "LineStrips3D:strips" in components["/tool_path"]
     layouts = []  # view origins of each saved blueprint (the session sends one with its cameras)
     for store in reader.blueprints():
@@ -146,7 +149,7 @@ def test_recording_has_layout_camera_frames_and_schema_paths(tmp_path) -> None:
                 if column.endswith("origin"):
                     origins.update(v[0] for v in batch.column(column).to_pylist() if v)
         layouts.append(origins)
-    want = {"/", "/cameras/track/image", "/cameras/tool/image", "/telemetry/lights", "/telemetry/latency", "/events"}
+    want = {"/", "/cameras/track/image", "/cameras/tool/image", "/telemetry", "/events"}
     assert any(want <= origins for origins in layouts), layouts
 
 

@@ -52,13 +52,9 @@ def _start(tmp_path: Path, until_s: float) -> tuple[subprocess.Popen, Path, Path
 
 
 def _end_s(rrd: Path) -> float:
-    from rerun.chunk import RrdReader
+    from app.recording.read import read_series
 
-    end = 0
-    for chunk in RrdReader(rrd).stream():
-        if chunk.entity_path == "/telemetry/joints/q":
-            end = max(end, max(chunk.to_record_batch().column("sim_time").cast("int64").to_pylist()))
-    return end / 1e9
+    return float(read_series(rrd, ("/telemetry/joints/q",))["/telemetry/joints/q"][0].max())
 
 
 def test_kill_9_then_repair_loses_at_most_a_tenth_of_a_second(tmp_path) -> None:

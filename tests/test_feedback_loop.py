@@ -84,7 +84,7 @@ def test_the_grip_force_while_the_scripted_operator_holds_the_pin() -> None:
 
 
 def test_what_the_master_arm_was_sent_is_recorded(tmp_path) -> None:
-    from rerun.chunk import RrdReader
+    from app.recording.read import read_series
 
     robot = RobotModel(HMM_URDF, "tool")
     link = MasterArmLink()
@@ -105,11 +105,8 @@ def test_what_the_master_arm_was_sent_is_recorded(tmp_path) -> None:
             assert link.port.wait_readable(1.0)
             session.tick()
             link.port.read()  # the downlink: the device end drains it
-    values: dict[str, list[float]] = {}
-    for chunk in RrdReader(rrd).stream():
-        if chunk.entity_path.startswith("/feedback/master_arm/"):
-            rows = chunk.to_record_batch().column("Scalars:scalars").to_pylist()
-            values.setdefault(chunk.entity_path.rsplit("/", 1)[1], []).extend(r[0] for r in rows if r)
+    values = {path.rsplit("/", 1)[1]: list(v[:, 0]) for path, (_, v) in read_series(rrd).items()
+              if path.startswith("/feedback/master_arm/")}
     assert values["interface_light"][-1] == 2.0 and values["led_r"][-1] == 255.0  # actuated: orange
     assert values["force_feedback"][-1] == 1.0 and values["torque_3_nm"][-1] < -0.05  # the wall pushes back
     assert values["torque_3_nm"][0] == 0.0 and all(v == 0.0 for v in values["torque_0_nm"])

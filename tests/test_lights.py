@@ -150,6 +150,8 @@ def test_joint_state_outside_its_limits_is_an_error() -> None:
 def test_lights_are_recorded_with_state_name_and_colour(tmp_path) -> None:
     from rerun.chunk import RrdReader
 
+    from app.recording.read import read_series
+
     panel = Panel()
     rrd = tmp_path / "lights.rrd"
     with Session(SessionConfig(actuators="ideal", duration_s=None, record_path=rrd), driver=panel) as session:
@@ -165,8 +167,8 @@ def test_lights_are_recorded_with_state_name_and_colour(tmp_path) -> None:
         name = chunk.entity_path.rsplit("/", 1)[1]
         if "TextLog:text" in batch.schema.names:
             texts.setdefault(name, []).extend(t[0] for t in batch.column("TextLog:text").to_pylist() if t)
-        if "Scalars:scalars" in batch.schema.names:
-            rows[name] = rows.get(name, 0) + chunk.num_rows
+    for path, (times, _) in read_series(rrd, ("/telemetry/lights/interface", "/telemetry/lights/manipulator")).items():
+        rows[path.rsplit("/", 1)[1]] = len(times)
     assert rows == {"interface": 60, "manipulator": 60}  # one state index per tick
     assert [t.split(":")[0] for t in texts["interface"][:3]] == ["on (green)", "actuated (orange)", "on (green)"]
     assert [t.split(":")[0] for t in texts["manipulator"][:3]] == ["on (blue)", "active (amber)", "on (blue)"]

@@ -164,7 +164,7 @@ def test_stale_commands_stop_the_arm() -> None:
 
 
 def test_demo_recording_verifies_and_has_one_row_per_tick(tmp_path) -> None:
-    from rerun.chunk import RrdReader
+    from app.recording.read import read_series
 
     rrd, metrics_file = tmp_path / "demo.rrd", tmp_path / "metrics.json"
     out = subprocess.run([sys.executable, "main.py", "--headless", "--world", "pin_place", "--driver", "scripted",
@@ -179,16 +179,9 @@ def test_demo_recording_verifies_and_has_one_row_per_tick(tmp_path) -> None:
     import json
 
     metrics = json.loads(metrics_file.read_text())
-    rows = 0
-    times = []
-    for chunk in RrdReader(rrd).stream():
-        if chunk.entity_path == "/telemetry/joints/q":
-            batch = chunk.to_record_batch()
-            rows += chunk.num_rows
-            times += batch.column("sim_time").cast("int64").to_pylist()
-            assert len(batch.column("Scalars:scalars")[0]) == 7
-    assert rows == metrics["control_ticks"] > 400 and metrics["end_reason"] == "success"
-    assert len(set(times)) == rows
+    times, q = read_series(rrd, ("/telemetry/joints/q",))["/telemetry/joints/q"]
+    assert q.shape == (metrics["control_ticks"], 7) and len(times) > 400 and metrics["end_reason"] == "success"
+    assert len(set(times)) == len(times)
 
 
 def test_cli_errors_list_the_valid_names() -> None:

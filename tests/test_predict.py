@@ -11,6 +11,7 @@ from rerun.chunk import RrdReader
 from app.core.aids_config import AidsConfig
 from app.core.config import InjectionConfig, SessionConfig
 from app.core.observation import Observation
+from app.recording.read import read_series
 from app.session.loop import Session
 from app.session.predict import PredictiveDisplay
 from tests.conftest import ConstantDriver
@@ -61,6 +62,6 @@ def test_the_recording_carries_the_translucent_ghost_and_its_telemetry(tmp_path)
     path = tmp_path / "ghost.rrd"
     _run(100.0, 40, record_path=path)
     paths = {chunk.entity_path for chunk in RrdReader(path).stream()}
-    assert {"/telemetry/aids/predict/horizon_s", "/telemetry/aids/predict/tool_pose"} <= paths
+    assert {"/telemetry/aids/predict/horizon_s", "/telemetry/aids/predict/tool_pose"} <= set(read_series(path))
     ghost = {p for p in paths if p.startswith("/ghost/")}
     assert any(p.endswith("/boxes") for p in ghost) and any(p.startswith("/ghost/palm") for p in ghost), ghost

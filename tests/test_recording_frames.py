@@ -93,9 +93,11 @@ def test_every_body_and_the_arm_stand_where_they_start_from_t0(tmp_path: Path) -
     first: dict[str, int] = {}
     for chunk in RrdReader(rrd).stream():
         batch = chunk.to_record_batch()
-        if "sim_time" in batch.schema.names and "Transform3D:translation" in batch.schema.names:
+        moves = {"Transform3D:translation", "Transform3D:quaternion"} & set(batch.schema.names)
+        if "sim_time" in batch.schema.names and moves:
             t0 = min(batch.column("sim_time").cast("int64").to_pylist())
             first[chunk.entity_path] = min(first.get(chunk.entity_path, t0), t0)
     moving = [p for p in first if p.startswith("/world/chain/")]
     assert moving and all(first[p] == 0 for p in moving)  # [ns] not only from the first tick on
-    assert first["/arm/joint_transforms"] == 0
+    arm = [p for p in first if p.startswith("/arm/joint_transforms/")]
+    assert len(arm) == 9 and all(first[p] == 0 for p in arm)  # 7 chain joints and 2 fingers, from t = 0

@@ -15,7 +15,9 @@ from rerun.chunk import RrdReader
 
 from app.core.config import SessionConfig
 from app.operator.hooks import build_hooks
+from app.recording.columns import join
 from app.recording.content import VIEW_FOV_Y_DEG, Framing
+from app.recording.read import read_series
 from app.recording.repair import compact, stored_layout, verify
 from app.recording.series import TWIST
 from app.session.loop import Session
@@ -30,36 +32,43 @@ def _session(rrd: Path, world: str = "pin_place", seconds: float = 0.3) -> None:
 
 
 def _layouts(rrd: Path) -> list[dict]:
-    """Per blueprint: view titles by id and, per view, each overridden entity's SeriesLines fields."""
+    """Per blueprint: view titles by id and, per view, each plotted series' SeriesLines fields (a visualizer
+    mapped onto a series component names that series; an unmapped one, its entity's Scalars)."""
     reader = RrdReader(rrd)
     out = []
     for store in reader.blueprints():
         titles: dict[str, str] = {}
         kinds: dict[str, str] = {}
-        lines: dict[str, dict[str, dict]] = defaultdict(lambda: defaultdict(dict))
+        fields: dict[tuple[str, str, str], dict] = defaultdict(dict)  # (view, entity, visualizer) -> fields
+        sources: dict[tuple[str, str, str], str] = {}
         for chunk in reader.stream(store=store):
             batch = chunk.to_record_batch()
             parts = chunk.entity_path.split("/")
-            for column in (c for c in batch.schema.names if c.startswith(("ViewBlueprint:", "SeriesLines:"))):
+            for column in (c for c in batch.schema.names if c.startswith(("ViewBlueprint:", "SeriesLines:",
+                                                                          "VisualizerInstruction:component_map"))):
                 value = batch.column(column).to_pylist()[0]
                 if column == "ViewBlueprint:display_name":
                     titles[parts[2]] = value[0]
                 elif column == "ViewBlueprint:class_identifier":
                     kinds[parts[2]] = value[0]
-                elif column.startswith("SeriesLines:") and "overrides" in parts:
+                elif "overrides" in parts and "visualizers" in parts[:-1]:
                     entity = "/" + "/".join(parts[parts.index("overrides") + 1: parts.index("visualizers")])
-                    lines[parts[2]][entity][column.split(":")[1]] = value
+                    key = (parts[2], entity, parts[-1])
+                    if column.startswith("SeriesLines:"):
+                        fields[key][column.split(":")[1]] = value
+                    else:
+                        sources[key] = value[0]["source_component"]
+        lines: dict[str, dict[str, dict]] = defaultdict(dict)
+        for (view, entity, visualizer), found in fields.items():
+            source = sources.get((view, entity, visualizer))
+            lines[view][entity if source is None else join(entity, source)] = found
         out.append({"titles": titles, "kinds": kinds, "lines": lines})
     return out
 
 
 def _widths(rrd: Path) -> dict[str, int]:
-    widths = {}
-    for chunk in RrdReader(rrd).stream():
-        batch = chunk.to_record_batch()
-        if "Scalars:scalars" in batch.schema.names:
-            widths[chunk.entity_path] = len(batch.column("Scalars:scalars").to_pylist()[0])
-    return widths
+    """Values per row of every recorded series (and state band)."""
+    return {path: values.shape[1] for path, (_, values) in read_series(rrd).items()}
 
 
 def test_every_series_is_named_and_coloured_and_every_panel_has_a_unit(tmp_path: Path) -> None:

@@ -225,6 +225,8 @@ def test_same_seed_and_input_give_the_same_result() -> None:
 def test_recording_has_world_bodies_task_status_and_grasp_events(tmp_path) -> None:
     from rerun.chunk import RrdReader
 
+    from app.recording.read import read_series
+
     rrd = tmp_path / "pin.rrd"
     cfg = replace(_cfg("pin_place", duration=6.0), record_path=rrd)
     with Session(cfg) as session:
@@ -235,13 +237,16 @@ def test_recording_has_world_bodies_task_status_and_grasp_events(tmp_path) -> No
     for chunk in RrdReader(rrd).stream():
         batch = chunk.to_record_batch()
         components.setdefault(chunk.entity_path, set()).update(batch.schema.names)
-        rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+        if "Transform3D:translation" in batch.schema.names:  # rows with a pose (others are null)
+            poses = chunk.num_rows - batch.column("Transform3D:translation").null_count
+            rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + poses
         if chunk.entity_path == "/events" and "TextLog:text" in batch.schema.names:
             texts += [str(v) for v in batch.column("TextLog:text").to_pylist()]
     assert "Capsules3D:radii" in components["/world/pin/capsules"]
     assert "Boxes3D:half_sizes" in components["/world/clevis/front_plate/boxes"]
     assert rows["/world/pin"] == 601  # its pose at the start and every tick
     assert rows["/world/wall"] == 1  # static bodies once
+    series = read_series(rrd)
     for path in ("/telemetry/task/progress", "/telemetry/task/success", "/telemetry/task/insertion_depth_m"):
-        assert "Scalars:scalars" in components[path], path
+        assert len(series[path][0]) == 600, path  # every tick
     assert any("[grasp] pin grasped" in t for t in texts), texts

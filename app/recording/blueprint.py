@@ -4,8 +4,9 @@ Left: the 3D scene in the world frame (arm, world bodies, tool path so far, came
 framed on the arm and the task, above one 2D view per camera and the events table. Right: tabs of time
 series (joints, drives, loads, encoders, twist, tool, safety, latency, lights, task, input), one quantity per
 plot axis with its unit in the panel title and every series named and coloured (as view overrides: the data
-entities hold scalars only). Built from what the recording holds (:class:`ReviewContent`), so tabs and panels
-exist only for recorded series.
+entities hold scalars only; each series is a component of a wide entity, :mod:`app.recording.columns`, which the
+SeriesLines visualizer reads through a component mapping). Built from what the recording holds
+(:class:`ReviewContent`), so tabs and panels exist only for recorded series.
 """
 
 from __future__ import annotations
@@ -15,10 +16,11 @@ from collections.abc import Iterable, Mapping
 
 import rerun as rr
 import rerun.blueprint as rrb
-from rerun.blueprint.encodings import TextLogColumn, TimelineColumn
+from rerun.blueprint.encodings import ComponentSourceKind, TextLogColumn, TimelineColumn, VisualizerComponentMapping
 
 from app.core.errors import ConfigError
 from app.recording.arm import WORLD_FRAME
+from app.recording.columns import split
 from app.recording.content import ReviewContent
 from app.recording.series import FIXED, LATENCY, state_entity, unit_of
 
@@ -37,6 +39,8 @@ PLAIN_TABS = (  # tab -> the standard panels it shows, in order (absent series a
 )
 TWISTS = ("/telemetry/command/twist", "/telemetry/tool/twist")
 POSE = "/telemetry/tool/pose"
+STATES = "/telemetry/states/"  # state bands: Scalars entities of their own (app.recording.series.state_entity)
+SCALARS = "Scalars:scalars"  # the SeriesLines visualizer's input, mapped onto each series' component
 
 
 class _Panels:
@@ -61,14 +65,37 @@ class _Panels:
 
     def plot(self, name: str, paths: Iterable[str], visible: Mapping[str, list[bool]] | None = None,
              y_range: tuple[float, float] | None = None) -> rrb.TimeSeriesView:
-        """One panel of the entities ``paths`` (only the components marked in ``visible``; a path ending in
-        ``/**`` takes every entity below it, as Rerun names them)."""
-        paths = list(paths)
-        overrides = {p: self.lines(p, (visible or {}).get(p)) for p in paths if not p.endswith("/**")}
-        origin = posixpath.commonpath([p.removesuffix("/**").rsplit("/", 1)[0] or "/" for p in paths])
-        return rrb.TimeSeriesView(name=name, origin=origin, contents=paths, overrides=overrides or None,
+        """One panel of the series ``paths`` (only the components marked in ``visible``; a path ending in
+        ``/**`` takes every series below it)."""
+        paths, visible = list(paths), visible or {}
+        if self.content.columns:
+            overrides: dict[str, list[rrb.Visualizer]] = {}
+            for p in self._below(paths):
+                if p.startswith(STATES):  # a state band: an entity of its own (Scalars)
+                    overrides.setdefault(p, []).append(self.lines(p, None).visualizer())
+                    continue
+                entity, component = split(p)
+                mapping = VisualizerComponentMapping(SCALARS, ComponentSourceKind.SourceComponent,
+                                                     source_component=component)
+                overrides.setdefault(entity, []).append(self.lines(p, visible.get(p)).visualizer(mappings=[mapping]))
+            contents, origin = list(overrides), posixpath.commonpath(list(overrides) or ["/"])
+        else:  # an older recording: one entity per series
+            overrides = {p: self.lines(p, visible.get(p)) for p in paths if not p.endswith("/**")}
+            contents = paths
+            origin = posixpath.commonpath([p.removesuffix("/**").rsplit("/", 1)[0] or "/" for p in paths])
+        return rrb.TimeSeriesView(name=name, origin=origin, contents=contents, overrides=overrides or None,
                                   plot_legend=rrb.PlotLegend(corner="LeftTop"), axis_x=self.axis_x,
                                   axis_y=None if y_range is None else rrb.ScalarAxis(range=y_range))
+
+    def _below(self, paths: list[str]) -> list[str]:
+        """``paths`` with each ``prefix/**`` replaced by the recorded series below ``prefix``."""
+        out = []
+        for p in paths:
+            if p.endswith("/**"):
+                out += sorted(q for q in self.series if q.startswith(p.removesuffix("**")))
+            else:
+                out.append(p)
+        return out
 
     def fixed(self, *paths: str) -> list[rrb.View]:
         """The standard panel of each of ``paths`` that was recorded, titled with its quantity and unit."""
@@ -186,5 +213,5 @@ def default_blueprint(cameras: tuple[str, ...] = ()) -> rrb.Blueprint:
     """The review layout before the recording knows its content: the standard series and ``cameras``
     (the recorder sends the layout of what it holds at the first tick)."""
     standard = dict.fromkeys(set(FIXED) - {"/telemetry/latency/video_s"}, 1)
-    return review_blueprint(ReviewContent(cameras=tuple(cameras), series=standard))
+    return review_blueprint(ReviewContent(cameras=tuple(cameras), series=standard, columns=True))
 

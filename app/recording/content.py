@@ -62,6 +62,8 @@ class ReviewContent:
             t = 0, so each legend (top left) sits over that empty strip instead of the curves.
         peaks: the largest value of each latency series [s] once known: their plots then span 0 to above it
             (at least ``LATENCY_FLOOR_S``), so a constant latency still shows on a labelled axis.
+        columns: the series are components of a few wide entities (:mod:`app.recording.columns`); False for
+            recordings made before that, with one entity per series.
     """
 
     cameras: tuple[str, ...] = ()
@@ -71,6 +73,7 @@ class ReviewContent:
     framing: Framing | None = None
     duration_s: float | None = None
     peaks: Mapping[str, float] = field(default_factory=dict)
+    columns: bool = False
 
     def to_json(self) -> str:
         """This content as JSON (stored in the recording, so repair and compaction rebuild the same layout)."""
@@ -79,7 +82,8 @@ class ReviewContent:
                            "joint_names": list(self.joint_names),
                            "states": {p: [list(s.names), [list(c) for c in s.colours]] for p, s in self.states.items()},
                            "framing": None if f is None else [list(f.eye_m), list(f.target_m)],
-                           "duration_s": self.duration_s, "peaks": dict(self.peaks)})
+                           "duration_s": self.duration_s, "peaks": dict(self.peaks),
+                           "telemetry": "columns" if self.columns else "entities"})
 
     @classmethod
     def from_json(cls, text: str) -> ReviewContent:
@@ -91,7 +95,7 @@ class ReviewContent:
                    states={p: StateSeries(tuple(n), tuple(tuple(c) for c in cs)) for p, (n, cs) in
                            d.get("states", {}).items()},
                    framing=None if f is None else Framing(tuple(f[0]), tuple(f[1])), duration_s=d.get("duration_s"),
-                   peaks=d.get("peaks", {}))
+                   peaks=d.get("peaks", {}), columns=d.get("telemetry") == "columns")
 
     def describe(self, path: str) -> Series:
         """Names, colours and unit of the scalar entity ``path`` (a state band's states for its ``by_state``)."""
@@ -126,7 +130,10 @@ class ContentTracker:
         """Keep the largest value of each latency series in one tick's ``values``."""
         for key in LATENCY:
             if key in values:
-                self.peaks[key] = max(self.peaks.get(key, 0.0), float(np.nan_to_num(values[key][0])))
+                value = float(values[key][0])
+                value = 0.0 if value != value else value  # NaN (no input yet) counts as 0
+                if value >= self.peaks.get(key, 0.0):
+                    self.peaks[key] = value
 
     def content(self, joint_values: np.ndarray | None = None, duration_s: float | None = None) -> ReviewContent:
         """What the recording holds so far. The first call frames the 3D view on the arm at ``joint_values``
@@ -139,4 +146,4 @@ class ContentTracker:
             self.framing = Framing.around(np.vstack([arm, *bodies, *(e[None] for e in self.eyes)]), arm[0])
         return ReviewContent(cameras=tuple(self.cameras), series=dict(self.widths), joint_names=self.joint_names,
                              states=dict(self.states), framing=self.framing, duration_s=duration_s,
-                             peaks=dict(self.peaks) if duration_s is not None else {})
+                             peaks=dict(self.peaks) if duration_s is not None else {}, columns=True)

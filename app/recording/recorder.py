@@ -1,17 +1,18 @@
 """Rerun recording of a session: the animated URDF arm, world bodies, cameras, per-tick telemetry and events on
 ``sim_time`` (schema and what a reviewer sees: docs/recording.md).
 
-Per-tick values are buffered in memory and sent with ``send_columns``, one entity's batch at a time in
-rotation, so that each entity is sent at least every ``flush_interval_s`` of simulated time (0.08 s: a
-SIGKILL loses under 0.1 s) and every tick carries an equal share of the sending; logging costs the loop
-one list append per entity per tick plus that share. At the first tick the review layout of what the
-recording holds is sent (:mod:`app.recording.blueprint`), framed on the arm, the world bodies and the
-cameras; at close the final one (every series, the session's length).
+Per-tick values are written into a preallocated block (:class:`~app.recording.columns.TelemetryBlock`): every
+series as a column of a few wide entities, the moving world bodies' poses beside them. Once per
+``flush_interval_s`` of simulated time (0.08 s) the block goes out as one record batch, the arm's joint
+transforms as another, and the file writer is flushed, so a SIGKILL loses under 0.1 s of data and the loop
+pays two Rerun calls per block instead of several per tick. At the first tick the review layout of what the
+recording holds is sent (:mod:`app.recording.blueprint`), framed on the arm, the world bodies and the cameras;
+at close the final one (every series, the session's length).
 """
 
 from __future__ import annotations
 
-from collections import defaultdict, deque
+from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -21,9 +22,10 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.components import ScalarBatch
 
-from app.core.errors import ConfigError
+from app.core.errors import ConfigError, OutputError
 from app.recording.arm import log_arm
 from app.recording.blueprint import default_blueprint, review_blueprint
+from app.recording.columns import ArmColumns, TelemetryBlock
 from app.recording.content import LAYOUT_PROPERTY, ContentTracker, ReviewContent
 from app.recording.series import StateSeries, legible, state_entity
 from app.recording.urdf_kinematics import JointKinematics
@@ -34,8 +36,9 @@ if TYPE_CHECKING:
 
 __all__ = ["ARM_ENTITY", "JointKinematics", "Recorder", "default_blueprint"]
 
-ARM_ENTITY = "/arm/joint_transforms"
+ARM_ENTITY = "/arm/joint_transforms"  # /arm/joint_transforms/<joint>: one entity per joint
 SYNC_TIMEOUT_S = 0.05  # [s] wall time a periodic flush may wait for the file writer
+CLOSE_TIMEOUT_S = 60.0  # [s] wall time the last flush may wait for the file writer
 SCALARS_DESCRIPTOR = rr.Scalars.descriptor_scalars()
 LEVELS = {"info": rr.TextLogLevel.INFO, "warn": rr.TextLogLevel.WARN, "error": rr.TextLogLevel.ERROR}
 
@@ -72,15 +75,15 @@ class Recorder:
         self.flush_interval_s = flush_interval_s
         self.record_every = 1  # keep one tick in this many (set_rate)
         self._ticks_seen = 0
-        self._times: list[float] = []
-        self._columns: dict[str, list[np.ndarray]] = defaultdict(list)
-        self._column_times: dict[str, list[float]] = defaultdict(list)
-        self._joint_values: list[np.ndarray] = []
-        self._body_poses: dict[str, list[tuple[float, ...]]] = defaultdict(list)  # moving world bodies
-        self._rotation: deque[str] = deque([ARM_ENTITY])  # entities in the order they are sent
-        self._known = {ARM_ENTITY}
+        # the arm, series and body poses of the ticks not yet sent
+        arm = ArmColumns(self._kinematics, self._animated, ARM_ENTITY)
+        for entity, fields in arm.static():
+            self.rec.log(entity, rr.Transform3D.from_fields(**fields), static=True)
+        self._block = TelemetryBlock(flush_every, arm)
+        self._poses: dict[float, dict[str, tuple[float, ...]]] = {}  # time [s] -> moving bodies' poses not yet kept
+        self._bands: dict[str, list[tuple[float, np.ndarray]]] = defaultdict(list)  # state bands not yet sent
         self._last_s = -np.inf  # [s] time of the last tick kept
-        self._synced_s = 0.0  # [s] time of the last tick whose sends were flushed to the file
+        self._sent_s = -np.inf  # [s] time of the last tick sent and flushed to the file
         self._writer_failed = False  # Rerun's file writer stopped (a full disk): no more syncing
         self._states = self.contents.states  # state-index entities, declared before the first tick
         self._state_now: dict[str, tuple[int, float]] = {}  # state entity -> (index, since [s])
@@ -90,7 +93,7 @@ class Recorder:
         self.arm = log_arm(self.rec, self._urdf_path)
 
     def tick(self, time_s: float, joint_values: np.ndarray, values: dict[str, np.ndarray]) -> None:
-        """Buffer one control tick: arm joint values (chain [rad] then fingers [m]) and scalar telemetry.
+        """Write one control tick: arm joint values (chain [rad] then fingers [m]) and scalar telemetry.
 
         Each value is a 1-D array of scalars whose length is fixed per key; keys may come and go.
         With :meth:`set_rate` only one tick in ``record_every`` is kept.
@@ -100,38 +103,34 @@ class Recorder:
             self._state_change(key, time_s, int(values[key][0]))
         if (self._ticks_seen - 1) % self.record_every:
             return
-        self._times.append(time_s)
-        self._joint_values.append(joint_values)
         self.contents.add_peaks(values)
-        for key, value in values.items():
-            self._buffer(key, time_s, value)
+        widths = self.contents.widths
+        for key in values.keys() - widths.keys():
+            widths[key] = len(values[key])
+        self._add(time_s, joint_values, values)
         if self.contents.framing is None:
             self._send_layout(self.review_content(joint_values))
-        dt, self._last_s = time_s - self._last_s, time_s
-        if len(self._times) >= self.flush_every:
+        self._last_s = time_s
+        if self._block.full or time_s - self._sent_s >= self.flush_interval_s - 1e-9:
+            self._sent_s = time_s
             self.flush()
-        elif dt > 0:
-            self._flush_rotating(dt)
-        if time_s - self._synced_s >= self.flush_interval_s - 1e-9 and not self._writer_failed:
-            self._synced_s = time_s
-            try:  # what was sent reaches the file: a SIGKILL loses at most one flush interval
-                self.rec.flush(timeout_sec=SYNC_TIMEOUT_S)
-            except RuntimeError as exc:  # a busy disk times out (keep going); a dead writer is reported by
-                self._writer_failed = "timed out" not in str(exc)  # the session's output guard (sink.problem)
+            if not self._writer_failed:
+                try:  # what was sent reaches the file: a SIGKILL loses at most one flush interval
+                    self.rec.flush(timeout_sec=SYNC_TIMEOUT_S)
+                except RuntimeError as exc:  # a busy disk times out (keep going); a dead writer is reported by
+                    self._writer_failed = "timed out" not in str(exc)  # the session's output guard (sink.problem)
 
     def arm_pose(self, time_s: float, joint_values: np.ndarray) -> None:
         """Buffer the arm's joint values (chain [rad] then fingers [m]) at ``time_s`` [s] without telemetry,
         e.g. the start state, so the arm stands where it starts from t = 0 (before the first tick)."""
-        self._times.append(time_s)
-        self._joint_values.append(joint_values)
+        self._add(time_s, joint_values, {})
 
-    def _buffer(self, key: str, time_s: float, value: np.ndarray) -> None:
-        self._columns[key].append(value)
-        self._column_times[key].append(time_s)
-        if key not in self._known:
-            self._known.add(key)
-            self._rotation.append(key)
-            self.contents.widths[key] = len(value)
+    def _add(self, time_s: float, joint_values: np.ndarray | None, values: dict[str, np.ndarray]) -> None:
+        """Write a row at ``time_s`` [s] with the body poses given for that time (poses given for an earlier time
+        get rows of their own first)."""
+        for t in [t for t in self._poses if t != time_s]:
+            self._block.add(t, None, {}, self._poses.pop(t))
+        self._block.add(time_s, joint_values, values, self._poses.pop(time_s, None))
 
     def _state_change(self, key: str, time_s: float, index: int) -> None:
         """Record the bands of the state index ``key`` (:func:`~app.recording.series.state_entity`) where it
@@ -144,8 +143,9 @@ class Recorder:
         levels = np.arange(len(self._states[key].names), dtype=float)
         start = np.where(levels == index, levels, np.nan)
         end = start.copy() if now is None else np.where(levels == now[0], levels, start)
-        self._buffer(state_entity(key), time_s, end)
-        self._buffer(state_entity(key), time_s + 1e-9, start)
+        band = self._bands[state_entity(key)]
+        band += [(time_s, end), (time_s + 1e-9, start)]
+        self.contents.widths.setdefault(state_entity(key), len(levels))
         self._state_now[key] = (index, time_s)
 
     def _end_states(self) -> None:
@@ -153,44 +153,18 @@ class Recorder:
         for key, (index, since_s) in self._state_now.items():
             if self._last_s > since_s + 1e-9:
                 levels = np.arange(len(self._states[key].names), dtype=float)
-                self._buffer(state_entity(key), self._last_s, np.where(levels == index, levels, np.nan))
+                self._bands[state_entity(key)].append((self._last_s, np.where(levels == index, levels, np.nan)))
         self._state_now.clear()
 
-    def _flush_rotating(self, dt: float) -> None:
-        """Send the next share of entities so each is sent at least every ``flush_interval_s`` [s]: the cost
-        of a batch is spread over the ticks instead of landing on one (interactive loops keep their period)."""
-        for path in self._body_poses:
-            if path not in self._known:
-                self._known.add(path)
-                self._rotation.append(path)
-        per_interval = max(1, int((self.flush_interval_s + 1e-9) // dt))  # ticks per flush interval
-        for _ in range(-(-len(self._rotation) // per_interval)):
-            path = self._rotation[0]
-            self._rotation.rotate(-1)
-            self._flush_entity(path)
-
-    def _flush_entity(self, path: str) -> None:
-        """Send one entity's buffered rows (scalars, the arm's joint transforms or a world body's poses)."""
-        if path == ARM_ENTITY:
-            if self._times:
-                kin = self._kinematics
-                times = np.repeat(np.asarray(self._times), kin.count)  # (T * J,): every joint's row per tick
-                self.rec.send_columns(ARM_ENTITY, indexes=[rr.TimeColumn("sim_time", duration=times)],
-                                      columns=kin.columns(np.vstack(self._joint_values)))
-                self._times.clear()
-                self._joint_values.clear()
-        elif path in self._columns:
-            rows, times = self._columns.pop(path), self._column_times.pop(path)
-            values = np.vstack(rows)  # (T, k): one row of k scalars per tick
-            # a prebuilt descriptor and a flat batch: ~35 % cheaper than rr.Scalars.columns(scalars=values)
+    def _send_bands(self) -> None:
+        """Send the state bands' rows (Scalars, a few per change)."""
+        for path, rows in self._bands.items():
+            values = np.vstack([v for _, v in rows])  # (T, k): one row of k scalars per change
             column = rr.ComponentColumn(SCALARS_DESCRIPTOR, ScalarBatch(values.ravel()),
                                         lengths=np.full(values.shape[0], values.shape[1]))
-            self.rec.send_columns(path, indexes=[rr.TimeColumn("sim_time", duration=np.asarray(times))],
+            self.rec.send_columns(path, indexes=[rr.TimeColumn("sim_time", duration=[t for t, _ in rows])],
                                   columns=[column])
-        elif path in self._body_poses:
-            a = np.asarray(self._body_poses.pop(path))  # (T, 8): time [s], position [m] (3), quaternion (4)
-            self.rec.send_columns(path, indexes=[rr.TimeColumn("sim_time", duration=a[:, 0])],
-                                  columns=rr.Transform3D.columns(translation=a[:, 1:4], quaternion=a[:, 4:8]))
+        self._bands.clear()
 
     def set_rate(self, record_hz: float, loop_hz: float) -> None:
         """Record the per-tick telemetry and the arm's animation at ``record_hz`` [Hz] instead of every tick
@@ -287,17 +261,31 @@ class Recorder:
     def body_pose(self, path: str, time_s: float | None, position: Sequence[float],
                   quaternion: Sequence[float]) -> None:
         """A world body's pose, position [m] (3,) and xyzw quaternion (4,): static when ``time_s`` is None,
-        else buffered and sent with the next batch (call before this tick's :meth:`tick`; thinned like it)."""
+        else written into the coming tick's row (call before this tick's :meth:`tick`; thinned like it)."""
         self.contents.first_pose.setdefault(path, (tuple(position), tuple(quaternion)))
         if time_s is None:
             self.rec.log(path, rr.Transform3D(translation=position, quaternion=quaternion), static=True)
         elif self._ticks_seen % self.record_every == 0:  # the tick that tick() will keep
-            self._body_poses[path].append((time_s, *position, *quaternion))
+            self._poses.setdefault(time_s, {})[path] = (*position, *quaternion)
 
     def flush(self) -> None:
-        """Send everything buffered, one column batch per entity."""
-        for path in [ARM_ENTITY, *self._columns, *self._body_poses]:
-            self._flush_entity(path)
+        """Send everything buffered: the block (arm, series, body poses) and the state bands."""
+        batch = self._block.take()
+        if batch is not None:
+            self.rec.send_record_batch(batch)
+        self._send_bands()
+
+    def problem(self, timeout_s: float) -> str | None:
+        """Why the file stopped being written (Rerun's file writer ends on a write error and only logs it), or
+        None while it is healthy; waits at most ``timeout_s`` [s] (a busy writer is not a broken one)."""
+        try:
+            self.rec.flush(timeout_sec=timeout_s)
+        except RuntimeError as exc:
+            if "timed out" in str(exc):
+                return None
+            self._writer_failed = True
+            return f"Rerun's file writer failed ({exc}; its reason is logged above)"
+        return None
 
     def close(self) -> None:
         """Flush, send the final layout (every series, the session's length) and finish the file (writes
@@ -306,5 +294,11 @@ class Recorder:
         self.flush()
         if self.contents.framing is not None:
             self._send_layout(self.review_content(duration_s=self._last_s))
-        self.rec.flush()
-        self.rec.disconnect()
+        try:  # a writer that died (a full disk) never finishes: the output guard has reported it already
+            self.rec.flush(timeout_sec=1.0 if self._writer_failed else CLOSE_TIMEOUT_S)
+        except RuntimeError as exc:
+            if not self._writer_failed:
+                raise OutputError(f"{self.path} could not be finished ({exc}); mend it with: python main.py "
+                                  f"repair '{self.path}'") from None
+        finally:
+            self.rec.disconnect()

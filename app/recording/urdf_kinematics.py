@@ -48,15 +48,21 @@ class JointKinematics:
                                dtype=bool)  # (J,)
         self.parents = [j.parent_link for j in joints]
         self.children = [j.child_link for j in joints]
+        # precomputed for transforms(): the origin rotation as a left-multiplying 4x4 matrix (q_origin * q), and
+        # a prismatic joint's axis in the parent frame
+        x, y, z, w = self.origin_quat.T
+        self._left = np.stack([np.stack([w, -z, y, x], -1), np.stack([z, w, -x, y], -1),
+                               np.stack([-y, x, w, z], -1), np.stack([-x, -y, -z, w], -1)], axis=1)  # (J, 4, 4)
+        self._slide_axis = rotate(self.origin_quat, self.axis)  # (J, 3)
 
     def transforms(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Child-in-parent translations (T, J, 3) [m] and xyzw quaternions (T, J, 4) for values (T, J)."""
         values = np.where(self.moving, values, 0.0)
-        angle = np.where(self.prismatic, 0.0, values)[..., None]  # (T, J, 1)
-        q_axis = np.concatenate([self.axis * np.sin(angle / 2), np.cos(angle / 2)], axis=-1)  # (T, J, 4)
-        quat = quat_mul(self.origin_quat, q_axis)
-        slide = np.where(self.prismatic, values, 0.0)[..., None] * self.axis  # (T, J, 3) in the joint frame
-        return self.origin + rotate(self.origin_quat, slide), quat
+        half = np.where(self.prismatic, 0.0, values)[..., None] / 2  # (T, J, 1) [rad]
+        q_axis = np.concatenate([self.axis * np.sin(half), np.cos(half)], axis=-1)  # (T, J, 4)
+        quat = np.einsum("jab,tjb->tja", self._left, q_axis)  # q_origin * q_axis
+        slide = np.where(self.prismatic, values, 0.0)[..., None]  # (T, J, 1) [m]
+        return self.origin + slide * self._slide_axis, quat
 
     def columns(self, values: np.ndarray) -> rr.ComponentColumnList:
         """Transform3D columns for joint values (T, J) [rad or m]: T * J rows, tick-major."""

@@ -202,13 +202,7 @@ class RecordingSink:
     def problem(self) -> str | None:
         """Why the recording file stopped being written (Rerun's file writer ends on a write error and only logs
         it), or None while it is healthy. Waits at most a few milliseconds."""
-        try:
-            self.recorder.rec.flush(timeout_sec=WRITER_CHECK_S)
-        except RuntimeError as exc:
-            if "timed out" in str(exc):  # still writing: busy, not broken
-                return None
-            return f"Rerun's file writer failed ({exc}; its reason is logged above)"
-        return None
+        return self.recorder.problem(WRITER_CHECK_S)
 
     def close(self) -> None:
         """Finish the recording file."""

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from app.core.errors import ConfigError
+from app.recording.read import read_series as recording_series
 from app.tools.session_row import SessionRow
 
 COLUMNS: tuple[tuple[str, str], ...] = (  # (key, header)
@@ -43,34 +44,8 @@ SERIES = ("/telemetry/command/twist", "/telemetry/tool/twist", "/telemetry/tool/
 
 
 def read_series(rrd: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """The :data:`SERIES` entities of a recording: path -> (sim times [s] (T,), values (T, k)), time-sorted."""
-    from rerun.chunk import RrdReader
-
-    from app.recording.repair import check_recording
-
-    check_recording(rrd)
-    parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
-    try:
-        chunks = list(RrdReader(rrd).stream())
-    except Exception as exc:  # a torn stream (killed session) or a damaged file
-        raise ConfigError(f"{rrd} cannot be read ({type(exc).__name__}: {str(exc)[:200]}); if its session was "
-                          f"killed, mend it first with: python main.py repair '{rrd}'") from None
-    for chunk in chunks:
-        if chunk.entity_path not in SERIES:
-            continue
-        batch = chunk.to_record_batch()
-        if "sim_time" not in batch.schema.names or "Scalars:scalars" not in batch.schema.names:
-            continue
-        times = np.asarray(batch.column("sim_time").cast("int64").to_pylist(), dtype=float) / 1e9
-        values = np.array(batch.column("Scalars:scalars").to_pylist(), dtype=float)
-        parts.setdefault(chunk.entity_path, []).append((times, values))
-    out = {}
-    for path, chunks in parts.items():
-        times = np.concatenate([t for t, _ in chunks])
-        values = np.concatenate([v for _, v in chunks])
-        order = np.argsort(times, kind="stable")
-        out[path] = (times[order], values[order])
-    return out
+    """The :data:`SERIES` of a recording of either layout: path -> (sim times [s] (T,), values (T, k))."""
+    return recording_series(rrd, SERIES)
 
 
 def _metrics_file(rrd: Path) -> Path | None:
