@@ -7,7 +7,9 @@ times, and the seed resolver's solve time against pinv.
    wall time; the CPU column divides by the process's CPU time, which other load does not inflate), the
    physics-only ceiling measured in the same run (simulated time / the wall time spent inside ``stepSimulation``
    alone: the same bodies, contacts and steps with no loop work), their ratio (goal >= 0.6),
-   and the mean time of every loop section per tick [us] (the recorder's ``record`` section: goal <= 100 us).
+   the mean time of every loop section per tick [us] (the recorder's ``record`` section: goal <= 100 us), and the
+   recording's size once compacted as the command line leaves it: MB per simulated minute (goal <= 4 without
+   cameras) beside the fixed part every recording holds (arm meshes, world, layout; a one-tick session's size).
 2. The seed resolver and numpy's pinv on the same ``--samples`` random Jacobians and twists of
    urdf/hmm_arm.urdf, interleaved in one run: median and p99 solve time [us] and their ratio.
 """
@@ -26,6 +28,7 @@ import numpy as np
 from app.control.resolvers import ResolverInput, make_resolver
 from app.core.config import SessionConfig
 from app.core.errors import ConfigError
+from app.recording.repair import compact
 from app.robot.robot_model import RobotModel
 from app.session.loop import Session
 from worlds.hoist_chain import ChainConfig
@@ -39,6 +42,7 @@ CASES: dict[str, tuple[str, str, ChainConfig | None, float]] = {
 }
 CEILING_GOAL = 0.6  # loop real-time factor / physics-only ceiling
 RECORD_GOAL_US = 100.0  # recorder cost per tick
+SIZE_GOAL_MB = 4.0  # [MB/min] the compacted recording without cameras
 
 
 class StepClock:
@@ -68,10 +72,13 @@ def run_case(label: str, duration_s: float, record_path: Path, physics_hz: float
         metrics = session.run()
         cpu_s = time.process_time() - cpu0
     sim_s = metrics["sim_time_s"]
+    live_mb = record_path.stat().st_size / 1e6
+    compact(record_path)  # as a session run from the command line ends
     ceiling = sim_s / clock.total_s if clock.total_s > 0 else float("nan")
     return {"sim_time_s": sim_s, "real_time_factor": metrics["real_time_factor"],
             "cpu_real_time_factor": sim_s / cpu_s if cpu_s > 0 else float("nan"), "ceiling_rtf": ceiling,
             "rtf_over_ceiling": metrics["real_time_factor"] / ceiling, "step_us": 1e6 * clock.total_s / clock.steps,
+            "mb": record_path.stat().st_size / 1e6, "live_mb_per_min": live_mb * 60 / sim_s,
             **{f"tick_{k}": v for k, v in metrics["timing_us"].items()}}
 
 
@@ -84,6 +91,10 @@ def loop_cases(labels: list[str], repeats: int, duration_s: float,
             runs = [run_case(label, duration_s, Path(tmp) / f"bench{i}.rrd", physics_hz)
                     for i in range(max(1, repeats))]
             out[label] = runs[int(np.argsort([r["real_time_factor"] for r in runs])[len(runs) // 2])]
+            # the size of a recording with one tick: the arm, the world, the layout (a constant, not a rate)
+            fixed = run_case(label, 0.01, Path(tmp) / "fixed.rrd", physics_hz)
+            out[label]["fixed_mb"] = fixed["mb"]
+            out[label]["mb_per_min"] = (out[label]["mb"] - fixed["mb"]) * 60 / out[label]["sim_time_s"]
     return out
 
 
@@ -113,11 +124,12 @@ def _solve_times(samples: int, seed: int) -> dict[str, float]:
 
 def _print_cases(results: dict[str, dict[str, float]]) -> None:
     print("| case | simulated [s] | loop RTF | CPU RTF | goal | physics-only ceiling | loop / ceiling (goal >= "
-          f"{CEILING_GOAL:g}) | step [us] |\n|---|---|---|---|---|---|---|---|")
+          f"{CEILING_GOAL:g}) | step [us] | recording [MB/min] (goal <= {SIZE_GOAL_MB:g}) + fixed [MB] |\n"
+          "|---|---|---|---|---|---|---|---|---|")
     for label, r in results.items():
         print(f"| {label} | {r['sim_time_s']:.1f} | {r['real_time_factor']:.2f}x | {r['cpu_real_time_factor']:.2f}x | "
-              f">= {CASES[label][3]:g}x | "
-              f"{r['ceiling_rtf']:.2f}x | {r['rtf_over_ceiling']:.2f} | {r['step_us']:.1f} |")
+              f">= {CASES[label][3]:g}x | {r['ceiling_rtf']:.2f}x | {r['rtf_over_ceiling']:.2f} | {r['step_us']:.1f} | "
+              f"{r['mb_per_min']:.2f} + {r['fixed_mb']:.2f} |")
     sections = [k for k in next(iter(results.values())) if k.startswith("tick_")]
     print(f"\nper tick [us] (record goal <= {RECORD_GOAL_US:g})\n\n| case | "
           + " | ".join(k[5:-3] for k in sections) + " |\n|---|" + "---|" * len(sections))
@@ -144,13 +156,17 @@ def main(argv: list[str]) -> int:
     unknown = [s for s in labels if s not in CASES]
     if unknown:
         raise ConfigError(f"--cases {','.join(unknown)}: unknown; choose from {', '.join(CASES)}")
+    if args.samples < 0 or args.repeats < 1 or not 0 < args.duration < float("inf"):
+        raise ConfigError("--samples must be >= 0 (0 skips the resolver timing), --repeats >= 1 and --duration a "
+                          "positive number of seconds")
     cases = loop_cases(labels, args.repeats, args.duration, args.physics_hz)
-    solve = _solve_times(args.samples, args.seed)
+    solve = _solve_times(args.samples, args.seed) if args.samples else {}
     if cases:
         _print_cases(cases)
-    print("\n| resolver metric | value |\n|---|---|")
-    for key, value in solve.items():
-        print(f"| {key} | {value:.3f} |")
+    if solve:
+        print("\n| resolver metric | value |\n|---|---|")
+        for key, value in solve.items():
+            print(f"| {key} | {value:.3f} |")
     if args.json is not None:
         args.json.write_text(json.dumps({"cases": cases, "solve": solve}, indent=2) + "\n")
     return 0
