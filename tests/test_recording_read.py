@@ -1,0 +1,101 @@
+"""Recordings are read back by series path whatever their layout: the columnar one (series as components of a few
+wide entities) and the older one (one Scalars entity per series); rows without a value stay out, a series that
+changes its length is refused with a clear error, and the review layout of an older recording still points at its
+own entities."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rerun as rr
+
+from app.core.errors import ConfigError
+from app.recording.blueprint import review_blueprint
+from app.recording.columns import TelemetryBlock, split
+from app.recording.content import ReviewContent
+from app.recording.read import read_series
+from app.tools.report import load_sessions
+
+
+def _old_layout(path: Path, times: np.ndarray, pose: np.ndarray, twist: np.ndarray) -> None:
+    """A recording as sessions wrote them before the columnar layout: one Scalars entity per series."""
+    rec = rr.RecordingStream("hmm_teleop")
+    rec.save(path)
+    for entity, values in (("/telemetry/tool/pose", pose), ("/telemetry/tool/twist", twist),
+                           ("/telemetry/command/twist", twist)):
+        rec.send_columns(entity, indexes=[rr.TimeColumn("sim_time", duration=times)],
+                         columns=rr.Scalars.columns(scalars=values))
+    rec.flush()
+    rec.disconnect()
+
+
+def test_an_older_recording_reads_by_the_same_paths_and_reports(tmp_path: Path) -> None:
+    times = np.arange(50) * 0.01
+    pose = np.column_stack([times, 2 * times, np.zeros((50, 4)), np.ones(50)])
+    twist = np.column_stack([np.ones(50), np.zeros((50, 5))])
+    rrd = tmp_path / "old.rrd"
+    _old_layout(rrd, times, pose, twist)
+    series = read_series(rrd)
+    np.testing.assert_allclose(series["/telemetry/tool/pose"][0], times)
+    np.testing.assert_allclose(series["/telemetry/tool/pose"][1], pose)
+    (row,) = load_sessions([rrd])
+    assert row.series["/telemetry/tool/twist"][1].shape == (50, 6)
+
+
+def test_the_columnar_layout_keeps_gaps_and_values(tmp_path: Path) -> None:
+    block = TelemetryBlock(capacity=20)
+    rec = rr.RecordingStream("hmm_teleop")
+    rrd = tmp_path / "new.rrd"
+    rec.save(rrd)
+    rng = np.random.default_rng(1)
+    q = rng.normal(size=(30, 7))
+    for tick in range(30):
+        values = {"/telemetry/joints/q": q[tick], "/input/pad/axes": np.array([tick, -tick], dtype=float)}
+        if tick % 3 == 0:  # a series that is there on some ticks only
+            values["/telemetry/latency/video_s"] = np.array([0.1 * tick])
+        block.add(0.01 * tick, None, values)
+        if block.rows == 8:
+            rec.send_record_batch(block.take())
+    rec.send_record_batch(block.take())
+    rec.flush()
+    rec.disconnect()
+    series = read_series(rrd)
+    np.testing.assert_allclose(series["/telemetry/joints/q"][1], q, rtol=1e-6)  # float32
+    times, video = series["/telemetry/latency/video_s"]
+    np.testing.assert_allclose(times, 0.01 * np.arange(0, 30, 3))
+    np.testing.assert_allclose(video[:, 0], 0.1 * np.arange(0, 30, 3), rtol=1e-6)
+    assert series["/input/pad/axes"][1][-1].tolist() == [29.0, -29.0]
+    assert set(read_series(rrd, ["/telemetry/joints/q"])) == {"/telemetry/joints/q"}
+
+
+def test_a_series_that_changes_length_or_has_no_name_is_refused() -> None:
+    block = TelemetryBlock(capacity=4)
+    block.add(0.0, None, {"/telemetry/joints/q": np.zeros(7)})
+    block.add(0.01, None, {"/telemetry/joints/q": np.zeros(6)})
+    with pytest.raises(ConfigError, match="/telemetry/joints/q had 7 values"):
+        block.take()
+    with pytest.raises(ConfigError, match="needs a root and a name"):
+        split("/telemetry")
+
+
+def test_an_older_recordings_layout_points_at_its_own_entities() -> None:
+    series = {"/telemetry/joints/q": 7, "/telemetry/tool/twist": 6}
+    old = review_blueprint(ReviewContent(series=series, joint_names=tuple(f"j{i}" for i in range(7))))
+    new = review_blueprint(ReviewContent(series=series, joint_names=tuple(f"j{i}" for i in range(7)), columns=True))
+    assert ReviewContent.from_json(ReviewContent(columns=True).to_json()).columns
+    assert not ReviewContent.from_json('{"series": {}}').columns  # stored by an older session
+
+    def contents(blueprint: object) -> set[str]:
+        found: set[str] = set()
+        stack = [blueprint.root_container]
+        while stack:
+            item = stack.pop()
+            stack += list(getattr(item, "contents", None) or [])
+            if hasattr(item, "class_identifier") and item.class_identifier == "TimeSeries":
+                found.update(str(c) for c in item.contents)
+        return found
+
+    assert "/telemetry/joints/q" in contents(old) and "/telemetry" not in contents(old)
+    assert "/telemetry" in contents(new) and "/telemetry/joints/q" not in contents(new)
