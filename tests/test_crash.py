@@ -20,7 +20,7 @@ import json, sys
 from pathlib import Path
 from app.session import stop as shutdown
 from app.core.config import SessionConfig
-from app.operator.hooks import build_hooks, stop_hook
+from app.operator.hooks import build_hooks, finish_recording, stop_hook
 from app.session.loop import Session
 from tests.conftest import ConstantDriver
 cfg = SessionConfig(actuators="ideal", duration_s=300.0, record_path=Path(sys.argv[1]))
@@ -29,6 +29,7 @@ shutdown.install(stop_hook(hooks))
 with Session(cfg, driver=ConstantDriver(enable=True, twist=(0.05, 0, 0, 0, 0, 0.05)), hooks=hooks) as session:
     metrics = session.run()
 Path(sys.argv[2]).write_text(json.dumps(metrics))
+finish_recording(cfg)  # as run_session ends: compaction writes the footer
 """
 
 
@@ -78,5 +79,5 @@ def test_sigterm_ends_the_session_cleanly(tmp_path) -> None:
     assert proc.returncode == 0, err.decode()[-2000:]
     metrics = json.loads(metrics_file.read_text())
     assert metrics["end_reason"] == "interrupted" and metrics["stop_signal"] == "SIGTERM"
-    assert verify(rrd)[0]  # footer written, no repair needed
+    assert verify(rrd)[0]  # compacted, footer written: no repair needed
     assert abs(_end_s(rrd) - metrics["sim_time_s"]) < 0.011

@@ -69,7 +69,8 @@ class RecordingConfig(Settings):
     record_hz: float | None = setting(None, "--record-hz", "record the per-tick telemetry at HZ, a divisor of "
                                       "--loop-hz (default: every tick)", unit="Hz", gt=0, le=100_000)
     compact: bool = setting(True, "--no-compact", "keep the live recording as written (default: compact it when "
-                            "the session ends)")
+                            "the session ends; the live file then has no footer index, which compaction writes, "
+                            "so a long session's memory stays flat)")
     commands_out: Path | None = setting(None, "--commands-out", "write the operator command stream here (default "
                                         "with --record: REC.commands.jsonl)")
     viewer: bool = setting(False, "--viewer", "also stream the session to a live Rerun viewer")

@@ -59,7 +59,8 @@ def finish_recording(cfg: SessionConfig) -> None:
     try:
         compact(cfg.record_path)
     except KeyboardInterrupt:
-        print(f"compaction interrupted: {cfg.record_path} is complete but not compacted", file=sys.stderr)
+        print(f"compaction interrupted: {cfg.record_path} is complete but not compacted nor indexed; finish it "
+              f"with: python main.py repair '{cfg.record_path}'", file=sys.stderr)
 
 
 def stop_hook(hooks: list[SessionHook]) -> StopHook:

@@ -54,16 +54,21 @@ class Recorder:
         flush_every: most ticks buffered before a batch is sent.
         flush_interval_s: most simulated time [s] buffered before a batch is sent; with the default a
             killed session loses under 0.1 s of data (Rerun's file sink writes each batch at once).
+        write_footer: end the file with Rerun's footer, an index of every chunk. Rerun keeps that index in
+            memory while recording (~3 KB per chunk, ~12 chunks per 0.08 s block: RSS grows ~25 MB per simulated
+            minute), so sessions that compact their recording at the end (compaction writes the footer) leave it
+            out.
     """
 
     def __init__(self, path: Path, urdf_path: Path, joint_names: list[str], finger_joints: list[str],
-                 flush_every: int = 20, application_id: str = "hmm_teleop", flush_interval_s: float = 0.08) -> None:
+                 flush_every: int = 20, application_id: str = "hmm_teleop", flush_interval_s: float = 0.08,
+                 write_footer: bool = True) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
         # Rerun's batcher would hold chunks for up to 200 ms of wall time (seconds of simulated time in a fast
         # headless run); ours are already blocks of ticks, so hand them to the file sink within 8 ms
         self.rec = rr.RecordingStream(application_id, batcher_config=rr.ChunkBatcherConfig.LOW_LATENCY())
-        self.rec.save(path, default_blueprint=default_blueprint())
+        self.rec.save(path, default_blueprint=default_blueprint(), write_footer=write_footer)
         self._urdf_path = urdf_path
         self._log_arm()
         self.joint_names = list(joint_names)

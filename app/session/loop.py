@@ -113,8 +113,9 @@ class Session:
                                   "--metrics-out": cfg.metrics_path})
         self.output_error: str | None = None  # why an output stopped being writable (the run ended there)
         if self._recording:
+            # a recording that is compacted at the end gets its footer (index) then: Rerun would hold it in memory
             self.sink = RecordingSink(Recorder(cfg.record_path, robot.urdf_path, robot.joint_names,
-                                               list(self.sim.finger_names)))
+                                               list(self.sim.finger_names), write_footer=not cfg.recording.compact))
         self.time_s = 0.0
         self._tick = 0
         self._last_limiter = ""
