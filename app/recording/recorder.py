@@ -1,11 +1,12 @@
 """Rerun recording of a session: the animated URDF arm, world bodies, cameras, per-tick telemetry and events on
 ``sim_time`` (schema and what a reviewer sees: docs/recording.md).
 
-Per-tick values are written into a preallocated block (:class:`~app.recording.columns.TelemetryBlock`): every
-series as a column of a few wide entities, the moving world bodies' poses beside them. Once per
-``flush_interval_s`` of simulated time (0.08 s) the block goes out as one record batch, the arm's joint
-transforms as another, and the file writer is flushed, so a SIGKILL loses under 0.1 s of data and the loop
-pays two Rerun calls per block instead of several per tick. At the first tick the review layout of what the
+Per-tick values are kept in a block (:class:`~app.recording.columns.TelemetryBlock`): every series as a column
+of a few wide entities, the arm's joints and the moving world bodies' poses beside them. Once per
+``flush_interval_s`` of simulated time (0.04 s) the block goes out as one record batch and is handed to the file
+writer; the loop waits for it only when it sends the next one (by then it is written, unless the loop outruns
+the writer), so a SIGKILL loses under 0.1 s of data and the loop pays a few Rerun calls per block instead of
+several per tick. At the first tick the review layout of what the
 recording holds is sent (:mod:`app.recording.blueprint`), framed on the arm, the world bodies and the cameras;
 at close the final one (every series, the session's length).
 """
@@ -52,16 +53,17 @@ class Recorder:
         joint_names: chain joint names (their transforms are logged from the joint angles).
         finger_joints: gripper joint names animated from the finger travel [m].
         flush_every: most ticks buffered before a batch is sent.
-        flush_interval_s: most simulated time [s] buffered before a batch is sent; with the default a
-            killed session loses under 0.1 s of data (Rerun's file sink writes each batch at once).
+        flush_interval_s: most simulated time [s] buffered before a block is sent. A block is handed to the file
+            writer at once and waited for when the next one is sent, so a killed session loses at most two
+            intervals plus a tick: with the default, under 0.1 s.
         write_footer: end the file with Rerun's footer, an index of every chunk. Rerun keeps that index in
-            memory while recording (~3 KB per chunk, ~12 chunks per 0.08 s block: RSS grows ~25 MB per simulated
+            memory while recording (~3 KB per chunk, ~12 chunks per 0.04 s block: RSS grows ~50 MB per simulated
             minute), so sessions that compact their recording at the end (compaction writes the footer) leave it
             out.
     """
 
     def __init__(self, path: Path, urdf_path: Path, joint_names: list[str], finger_joints: list[str],
-                 flush_every: int = 20, application_id: str = "hmm_teleop", flush_interval_s: float = 0.08,
+                 flush_every: int = 20, application_id: str = "hmm_teleop", flush_interval_s: float = 0.04,
                  write_footer: bool = True) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
@@ -118,12 +120,18 @@ class Recorder:
         self._last_s = time_s
         if self._block.full or time_s - self._sent_s >= self.flush_interval_s - 1e-9:
             self._sent_s = time_s
+            self._sync(SYNC_TIMEOUT_S)  # the last block reaches the file (it mostly has: it had a block's time)
             self.flush()
-            if not self._writer_failed:
-                try:  # what was sent reaches the file: a SIGKILL loses at most one flush interval
-                    self.rec.flush(timeout_sec=SYNC_TIMEOUT_S)
-                except RuntimeError as exc:  # a busy disk times out (keep going); a dead writer is reported by
-                    self._writer_failed = "timed out" not in str(exc)  # the session's output guard (sink.problem)
+            self._sync(0.0)  # this block goes to the file writer now; the loop does not wait for it
+
+    def _sync(self, timeout_s: float) -> None:
+        """Flush what was sent to the file, waiting at most ``timeout_s`` [s] of wall time."""
+        if self._writer_failed:
+            return
+        try:
+            self.rec.flush(timeout_sec=timeout_s)
+        except RuntimeError as exc:  # not done yet (keep going); a dead writer is reported by the
+            self._writer_failed = "timed out" not in str(exc)  # session's output guard (sink.problem)
 
     def arm_pose(self, time_s: float, joint_values: np.ndarray) -> None:
         """Buffer the arm's joint values (chain [rad] then fingers [m]) at ``time_s`` [s] without telemetry,
