@@ -27,6 +27,7 @@ from app.recording.blueprint import default_blueprint, review_blueprint
 from app.recording.content import LAYOUT_PROPERTY, ContentTracker, ReviewContent
 from app.recording.series import StateSeries, legible, state_entity
 from app.recording.urdf_kinematics import JointKinematics
+from app.recording.video import VideoStreams
 from app.recording.world_shapes import shape_archetypes
 
 if TYPE_CHECKING:
@@ -229,6 +230,13 @@ class Recorder:
         self.rec.set_time("sim_time", duration=time_s)
         self.rec.log(path, rr.EncodedImage(contents=jpeg, media_type="image/jpeg"))
 
+    def video_frame(self, path: str, time_s: float, rgb: np.ndarray) -> None:
+        """Encode one RGB camera frame (H, W, 3) uint8 into the H.264 ``VideoStream`` on ``path`` at its capture
+        time ``time_s`` [s] (:mod:`app.recording.video`; each stream opens at its first frame)."""
+        if "videos" not in vars(self):
+            self.videos = VideoStreams(self.rec)
+        self.videos.frame(path, time_s, rgb)
+
     def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
         """Log a camera's intrinsics (static) on its image entity ``/cameras/<name>/image``; OpenGL axes
         (x right, y up, z back). The camera gets a view of its own in the layout."""
@@ -304,6 +312,7 @@ class Recorder:
         Rerun's footer)."""
         self._end_states()
         self.flush()
+        vars(self).get("videos", VideoStreams(self.rec)).close()  # the encoders' last frames
         if self.contents.framing is not None:
             self._send_layout(self.review_content(duration_s=self._last_s))
         self.rec.flush()

@@ -37,6 +37,9 @@ class TelemetrySink(Protocol):
     def image(self, path: str, time_s: float, jpeg: bytes) -> None:
         """Log a JPEG image on ``path`` at its capture time ``time_s`` [s]."""
 
+    def video_frame(self, path: str, time_s: float, rgb: np.ndarray) -> None:
+        """Encode an RGB frame (H, W, 3) uint8 into the H.264 video on ``path`` at its capture time ``time_s`` [s]."""
+
     def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
         """Log a camera's intrinsics (static): image size [px] and focal length [px]."""
 
@@ -89,6 +92,9 @@ class NullSink:
         return None
 
     def image(self, path: str, time_s: float, jpeg: bytes) -> None:
+        return None
+
+    def video_frame(self, path: str, time_s: float, rgb: np.ndarray) -> None:
         return None
 
     def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
@@ -158,6 +164,9 @@ class RecordingSink:
 
     def image(self, path: str, time_s: float, jpeg: bytes) -> None:
         self.recorder.image(path, time_s, jpeg)
+
+    def video_frame(self, path: str, time_s: float, rgb: np.ndarray) -> None:
+        self.recorder.video_frame(path, time_s, rgb)
 
     def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
         self.recorder.pinhole(path, width, height, focal_px)

@@ -21,4 +21,4 @@ def settings_from_config(config: CameraConfig) -> CameraSettings | None:
         return None
     width, height = config.size_px
     return CameraSettings(names, width, height, config.rate_hz, config.video_delay_ms / 1e3, config.renderer,
-                          config.render_in, config.quality)
+                          config.render_in, config.quality, codec=config.codec)

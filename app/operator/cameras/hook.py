@@ -1,6 +1,7 @@
 """The camera hook: moves the mounts every tick, captures the selected cameras at ``rate_hz`` of simulated
-time, renders them off the loop (see :mod:`app.operator.cameras.render`), records JPEG images on ``sim_time`` with
-the camera frusta, and delivers frames to the operator after ``video_delay_s``.
+time, renders them off the loop (see :mod:`app.operator.cameras.render`), records them on ``sim_time`` with the
+camera frusta (``codec``: an H.264 ``VideoStream`` per camera, :mod:`app.recording.video`, or one JPEG image per
+frame) and delivers JPEG frames to the operator after ``video_delay_s``.
 
 Headless sessions never wait for a frame except to bound the frames in flight (``max_in_flight``): the
 images are recorded at their capture time either way, so the recording does not depend on machine
@@ -11,6 +12,7 @@ shown once it has arrived *and* its delay has passed, so the measured video late
 
 from __future__ import annotations
 
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,6 +29,8 @@ from app.robot.robot_model import Pose
 from app.session.context import SessionInfo, TickContext
 from app.session.hooks import SessionHook
 
+CODECS = ("h264", "jpeg")  # recorded as: an H.264 VideoStream per camera, or one JPEG EncodedImage per frame
+
 
 @dataclass(frozen=True)
 class CameraSettings:
@@ -38,8 +42,10 @@ class CameraSettings:
         video_delay_s: extra delay [s] before a frame reaches the operator.
         renderer: auto (EGL where it loads, else TinyRenderer), egl or tiny.
         render_in: ``process`` (a render process) or ``loop`` (in the loop's process).
-        jpeg_quality: 1..100 (60: two cameras at the defaults record ~13 MB per minute).
+        jpeg_quality: 1..100 of the operator's frames and of JPEG recordings (60: two cameras at the defaults
+            record ~13 MB per minute as JPEG).
         max_in_flight: frames of one camera rendering at once before captures wait (headless) or drop.
+        codec: how frames are recorded, one of ``CODECS``: ``h264`` (a video stream per camera) or ``jpeg``.
     """
 
     names: tuple[str, ...]
@@ -51,6 +57,7 @@ class CameraSettings:
     render_in: str = "process"
     jpeg_quality: int = 60
     max_in_flight: int = 2
+    codec: str = "h264"
 
     def __post_init__(self) -> None:
         if not (16 <= self.width <= 4096 and 16 <= self.height <= 4096):
@@ -62,6 +69,11 @@ class CameraSettings:
             raise ConfigError(f"--camera-renderer {self.renderer!r}: choose one of {', '.join(RENDERERS)}")
         if not 1 <= self.jpeg_quality <= 100:
             raise ConfigError(f"--camera-quality must lie in 1..100, got {self.jpeg_quality}")
+        if self.codec not in CODECS:
+            raise ConfigError(f"--camera-codec {self.codec!r}: choose one of {', '.join(CODECS)}")
+        if self.codec == "h264" and (self.width % 2 or self.height % 2):
+            raise ConfigError(f"--camera-size {self.width}x{self.height}: H.264 video needs an even width and "
+                              "height (e.g. 320x240); or record with --camera-codec jpeg")
 
 
 def rig_geometry(sim: Sim, home: Pose, target: np.ndarray | None) -> RigGeometry:
@@ -115,11 +127,13 @@ class CameraHook(SessionHook):
         self.backend = ""
         self._latency: list[float] = []
         self._render_s: list[float] = []
+        self._encode_s: list[float] = []  # [s] the loop's time per recorded H.264 frame (encode and log)
 
     def on_start(self, info: SessionInfo) -> None:
         s = self.settings
         self._sim, self._sink, self._dt_s = info.sim, info.sink, info.cfg.loop_dt_s
         self.headless = info.cfg.headless
+        self._video = s.codec == "h264" and info.cfg.record_path is not None  # the render returns RGB to encode
         self.geometry = rig_geometry(info.sim, info.home_pose, info.camera_target)
         self.mounts: dict[str, Mount] = {n: CAMERAS[n].mount(self.geometry) for n in s.names}
         self._steered = [m for m in self.mounts.values() if isinstance(m, AltAzMount)]
@@ -179,7 +193,7 @@ class CameraHook(SessionHook):
                     continue
                 self._receive([channel.renderer.wait()])
             views = tuple(self.views[n] for n in channel.names)
-            channel.renderer.submit(RenderRequest(channel.frame, time_s, poses, views))
+            channel.renderer.submit(RenderRequest(channel.frame, time_s, poses, views, raw=self._video))
             channel.frame += 1
         if self.headless:
             self._captured.append(time_s)
@@ -192,7 +206,13 @@ class CameraHook(SessionHook):
             self._render_s.append(frame.render_s)
             for name, jpeg in frame.images.items():
                 self.frames[name] += 1
-                self._sink.image(f"/cameras/{name}/image", frame.time_s, jpeg)
+                rgb = frame.rgb.get(name)
+                if rgb is None:
+                    self._sink.image(f"/cameras/{name}/image", frame.time_s, jpeg)
+                    continue
+                t0 = time.perf_counter()
+                self._sink.video_frame(f"/cameras/{name}/image", frame.time_s, rgb)
+                self._encode_s.append(time.perf_counter() - t0)
             self._arrived.append(frame)
 
     def _deliver(self, now_s: float) -> None:
@@ -247,6 +267,8 @@ class CameraHook(SessionHook):
             "renderer": self.backend, "render_in": s.render_in, "frames": dict(self.frames),
             "dropped": self.dropped, "render_cpu_s": float(np.sum(self._render_s)),
             "render_ms_mean": 1e3 * float(np.mean(self._render_s)) if self._render_s else None,
+            "codec": s.codec,
+            "encode_ms_mean": 1e3 * float(np.mean(self._encode_s)) if self._encode_s else None,
             "video_delay_s": s.video_delay_s,
             "video_latency_s": {"mean": float(lat.mean()), "max": float(lat.max())} if lat.size else None}}
 

@@ -1,5 +1,6 @@
 """Render backends: a :class:`~app.operator.cameras.mirror.Mirror` in the loop's process (``loop``) or in a separate
-render process fed with link poses over a pipe (``process``). Both return JPEG images.
+render process fed with link poses over a pipe (``process``). Both return JPEG images (what the operator sees)
+and, when a request asks for them, the raw RGB frames (what the H.264 recording encodes).
 
 The render process keeps a camera frame (two 320x240 views, ~40 ms of CPU) off the control loop's core,
 so an interactive session keeps real time; it ignores SIGINT (the session ends it) and exits when the
@@ -18,8 +19,7 @@ import time
 import traceback
 from abc import ABC, abstractmethod
 from collections import deque
-from dataclasses import dataclass
-from multiprocessing.connection import Connection
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -28,6 +28,7 @@ import numpy as np
 from app.core.errors import ConfigError, HmmError
 from app.operator.cameras.mirror import Mirror, SceneDescription
 from app.operator.cameras.rig import CameraView
+from app.operator.cameras.wire import Wire
 
 START_TIMEOUT_S = 60.0  # [s] for the render process to import and build its client
 REPLY_TIMEOUT_S = 30.0  # [s] for one frame
@@ -40,22 +41,26 @@ class RenderError(HmmError):
 
 @dataclass(frozen=True)
 class RenderRequest:
-    """One camera frame: link poses (S, 7) [m, xyzw] of the scene at ``time_s`` [s] and the views to render."""
+    """One camera frame: link poses (S, 7) [m, xyzw] of the scene at ``time_s`` [s] and the views to render;
+    ``raw``: also return the RGB frames (for the video recording)."""
 
     frame: int
     time_s: float
     poses: np.ndarray
     views: tuple[CameraView, ...]
+    raw: bool = False
 
 
 @dataclass(frozen=True)
 class RenderedFrame:
-    """JPEG images by camera name for one request, and the CPU time [s] the rendering took."""
+    """JPEG images by camera name for one request, the CPU time [s] the rendering took and, when the request
+    asked for them, the RGB frames (H, W, 3) uint8 by camera name."""
 
     frame: int
     time_s: float
     images: dict[str, bytes]
     render_s: float
+    rgb: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def encode_jpeg(rgb: np.ndarray, quality: int) -> bytes:
@@ -70,8 +75,9 @@ def render_request(mirror: Mirror, req: RenderRequest, quality: int) -> Rendered
     """Place the mirror at the request's poses and render + encode every view."""
     t0 = time.process_time()
     mirror.place(req.poses)
-    images = {v.name: encode_jpeg(mirror.render(v), quality) for v in req.views}
-    return RenderedFrame(req.frame, req.time_s, images, time.process_time() - t0)
+    rgb = {v.name: mirror.render(v) for v in req.views}
+    images = {name: encode_jpeg(frame, quality) for name, frame in rgb.items()}
+    return RenderedFrame(req.frame, req.time_s, images, time.process_time() - t0, rgb if req.raw else {})
 
 
 class Renderer(ABC):
@@ -169,7 +175,7 @@ def worker_main(fd: int, renderer: str, quality: int, niceness: int = 0) -> None
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 1)  # the EGL plugin and PyBullet print banners on stdout; the pipe is our only output
     os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa llvmpipe: one render thread, leave a core to the loop
-    conn = Connection(fd)
+    conn = Wire(socket.socket(fileno=fd))
     try:
         stderr = os.dup(2)
         os.dup2(devnull, 2)  # the EGL plugin's device banner, while the client starts
@@ -180,7 +186,7 @@ def worker_main(fd: int, renderer: str, quality: int, niceness: int = 0) -> None
         conn.send(("ready", mirror.backend))
         while True:
             try:
-                kind, payload = conn.recv()
+                kind, payload = conn.wait(None)
             except EOFError:
                 break
             if kind == "stop":
@@ -195,7 +201,8 @@ def worker_main(fd: int, renderer: str, quality: int, niceness: int = 0) -> None
 
 
 class ProcessRenderer(Renderer):
-    """Renders in a separate Python process (``python -m app.operator.cameras.worker``) over a socket pair.
+    """Renders in a separate Python process (``python -m app.operator.cameras.worker``) over a socket pair
+    (:class:`~app.operator.cameras.wire.Wire`: a frame is taken only once it has arrived whole).
 
     A plain subprocess, not multiprocessing: nothing of the loop's process (PyBullet, Rerun, the caller's
     main module) is forked or re-imported.
@@ -216,7 +223,7 @@ class ProcessRenderer(Renderer):
                 str(self.quality), str(self.niceness)]
         self._proc = subprocess.Popen(argv, pass_fds=[theirs.fileno()], env=env, stdin=subprocess.DEVNULL, cwd=root)
         theirs.close()
-        self._conn = Connection(ours.detach())
+        self._conn = Wire(ours)
 
     def start(self, scene: SceneDescription) -> None:
         self.launch()
@@ -230,13 +237,17 @@ class ProcessRenderer(Renderer):
         self._conn.send(("scene", scene))
 
     def _recv(self, timeout_s: float) -> tuple[str, object]:
-        if not self._conn.poll(timeout_s):
-            raise RenderError(f"render process gave no answer within {timeout_s:g} s")
         try:
-            kind, payload = self._conn.recv()
+            kind, payload = self._conn.wait(timeout_s)  # type: ignore[misc]
+        except TimeoutError:
+            raise RenderError(f"render process gave no answer within {timeout_s:g} s") from None
         except EOFError:
             code = self._proc.wait(5.0) if self._proc is not None else None
             raise RenderError(f"render process exited (code {code}); see its error output above") from None
+        return self._check(kind, payload)
+
+    @staticmethod
+    def _check(kind: str, payload: object) -> tuple[str, object]:
         if kind == "error":
             raise RenderError(f"render process failed:\n{payload}")
         return kind, payload
@@ -247,9 +258,11 @@ class ProcessRenderer(Renderer):
 
     def poll(self) -> list[RenderedFrame]:
         out = []
-        while self._pending and self._conn.poll(0):
-            out.append(self.wait())
-        return out
+        for kind, payload in self._conn.take():  # type: ignore[misc]
+            self._check(kind, payload)
+            self._pending -= 1
+            out.append(payload)
+        return out  # type: ignore[return-value]
 
     def wait(self) -> RenderedFrame:
         if not self._pending:

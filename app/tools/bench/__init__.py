@@ -16,6 +16,7 @@ BENCHMARKS: Registry[Callable[[list[str]], int]] = Registry("benchmark", {
     "remote": "app.tools.bench.remote:main",
     "tracking": "app.tools.bench.hydraulic_goals:main",
     "soak": "app.tools.bench.soak:main",
+    "cameras": "app.tools.bench.cameras:main",
 })
 
 

@@ -1,0 +1,86 @@
+"""``python main.py bench cameras``: the interactive cost of the operator cameras.
+
+A paced (real-time) pin_place session with the hydraulic backend, the scripted operator, two cameras
+(``--cameras``, default head+tool at 320x240, 10 Hz), the operator console (SDL's dummy video driver when
+there is no display) and recording on, for ``--duration`` simulated seconds (default 20). Reported: the
+share of ticks whose work overran the tick period (goal < 1 %), the tick p50/p99 [ms] (goal p99 < 10 ms),
+ticks that fell behind the wall clock, captures dropped while frames were still rendering, the mean render
+CPU time per frame [ms] in the render processes and the mean H.264 encode time per frame [ms] in the loop,
+the recording's size [MB per simulated minute] (before compaction) and the frames recorded per camera.
+``--codec`` chooses the recorded codec (h264 or jpeg) and ``--no-record``, ``--no-console`` and
+``--cameras none`` take parts out for comparison. Exit status 0 always: goals are reported, not enforced.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+from pathlib import Path
+
+from app.core.config import CameraConfig, ConsoleConfig, SessionConfig
+from app.operator.hooks import build_hooks
+from app.session.loop import Session
+
+OVERRUN_GOAL = 0.01  # share of ticks longer than the tick period
+P99_GOAL_MS = 10.0  # tick p99 [ms]
+
+
+def run_session(cameras: str, codec: str, duration_s: float, record: bool, console: bool,
+                render_in: str, record_dir: Path) -> dict[str, object]:
+    """One paced pin_place session; returns the figures of the module docstring."""
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+        os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    path = record_dir / f"cameras_{codec}.rrd" if record else None
+    cfg = SessionConfig(world="pin_place", actuators="hydraulic", headless=False, duration_s=duration_s,
+                        record_path=path, cameras=CameraConfig(cameras=cameras, codec=codec, render_in=render_in),
+                        console=ConsoleConfig(enabled=console))
+    hooks = build_hooks(cfg)
+    with Session(cfg, hooks=hooks) as session:
+        metrics = session.run()
+    ticks = max(1, int(metrics["control_ticks"]))
+    timing = metrics["timing_us"]
+    cams = metrics.get("cameras") or {}
+    size = path.stat().st_size if path is not None and path.is_file() else 0
+    sim_s = float(metrics["sim_time_s"])
+    return {"cameras": cameras, "codec": codec if cameras != "none" and record else "-",
+            "record": record, "console": console, "sim_time_s": sim_s,
+            "overrun_fraction": metrics["overruns"] / ticks, "late_ticks": metrics["late_ticks"],
+            "tick_p50_ms": timing.get("tick_p50_us", float("nan")) / 1e3,
+            "tick_p99_ms": timing.get("tick_p99_us", float("nan")) / 1e3,
+            "dropped": cams.get("dropped", 0), "frames": cams.get("frames", {}),
+            "render_ms_mean": cams.get("render_ms_mean"), "encode_ms_mean": cams.get("encode_ms_mean"),
+            "mb_per_min": size / 1e6 / (sim_s / 60) if sim_s > 0 else float("nan")}
+
+
+def _ms(value: object) -> str:
+    return f"{value:.2f}" if isinstance(value, float) else "-"
+
+
+def main(argv: list[str]) -> int:
+    """Run the benchmark; prints a Markdown table and optionally writes ``--json``."""
+    parser = argparse.ArgumentParser(prog="python main.py bench cameras", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--cameras", default="head+tool", help="camera configuration (default head+tool)")
+    parser.add_argument("--codec", default="h264", help="recorded camera codec: h264 or jpeg (default h264)")
+    parser.add_argument("--duration", type=float, default=20.0, metavar="S", help="simulated seconds (default 20)")
+    parser.add_argument("--render-in", default="process", help="process or loop (default process)")
+    parser.add_argument("--no-record", action="store_true", help="without the recording")
+    parser.add_argument("--no-console", action="store_true", help="without the operator console")
+    parser.add_argument("--json", type=Path, default=None, help="write the results as JSON")
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        r = run_session(args.cameras, args.codec, args.duration, not args.no_record, not args.no_console,
+                        args.render_in, Path(tmp))
+    print(f"| cameras | codec | console | overruns (goal < {OVERRUN_GOAL:.0%}) | tick p50 [ms] | tick p99 [ms] "
+          f"(goal < {P99_GOAL_MS:g}) | late ticks | dropped | render [ms/frame] | encode [ms/frame] | "
+          "recording [MB/min] |\n|---|---|---|---|---|---|---|---|---|---|---|")
+    print(f"| {r['cameras']} | {r['codec']} | {'on' if r['console'] else 'off'} | {r['overrun_fraction']:.2%} | "
+          f"{r['tick_p50_ms']:.2f} | {r['tick_p99_ms']:.2f} | {r['late_ticks']} | {r['dropped']} | "
+          f"{_ms(r['render_ms_mean'])} | {_ms(r['encode_ms_mean'])} | {r['mb_per_min']:.2f} |")
+    print(f"\nframes recorded per camera: {r['frames']}")
+    if args.json is not None:
+        args.json.write_text(json.dumps(r, indent=2) + "\n")
+    return 0
