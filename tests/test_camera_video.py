@@ -1,6 +1,6 @@
-"""Recorded camera streams: H.264 ``VideoStream`` samples (the default) that decode to every frame at the camera's
-size and survive compaction, JPEG images with ``--camera-codec jpeg``, the encoder's keyframes and final flush,
-and render-process frames that are handed out only once they have arrived whole."""
+"""Recorded camera streams: AV1 (the default) or H.264 ``VideoStream`` samples that decode to every frame at the
+camera's size and survive compaction, JPEG images with ``--camera-codec jpeg``, the encoders' keyframes and final
+flush, and render-process frames that are handed out only once they have arrived whole."""
 
 from __future__ import annotations
 
@@ -41,28 +41,34 @@ def _column(path: Path, entity: str, name: str) -> list:
     return out
 
 
-def _decode(samples: list) -> list[np.ndarray]:
-    decoder = av.CodecContext.create("h264", "r")
+DECODERS = {"av1": "libdav1d", "h264": "h264"}  # PyAV decoder per recorded codec
+
+
+def _decode(samples: list, codec: str) -> list[np.ndarray]:
+    decoder = av.CodecContext.create(DECODERS[codec], "r")
     frames = [f.to_ndarray(format="rgb24") for s in samples for f in decoder.decode(av.Packet(bytes(s)))]
     return frames + [f.to_ndarray(format="rgb24") for f in decoder.decode(None)]
 
 
-def test_recorded_cameras_are_h264_streams_that_decode_to_every_frame(tmp_path: Path) -> None:
+@pytest.mark.parametrize("codec", ["av1", "h264"])
+def test_recorded_cameras_are_video_streams_that_decode_to_every_frame(tmp_path: Path, codec: str) -> None:
+    assert CameraConfig().codec == "av1"  # the default: the viewer decodes it without ffmpeg
     rrd = tmp_path / "video.rrd"
-    metrics = _record(rrd, "h264")
-    assert metrics["cameras"]["codec"] == "h264" and metrics["cameras"]["encode_ms_mean"] > 0
+    metrics = _record(rrd, codec)
+    assert metrics["cameras"]["codec"] == codec and metrics["cameras"]["encode_ms_mean"] > 0
+    want = {"av1": rr.VideoCodec.AV1, "h264": rr.VideoCodec.H264}[codec].value
     for name in ("head", "tool"):
         entity = f"/cameras/{name}/image"
-        assert _column(rrd, entity, "VideoStream:codec") == [rr.VideoCodec.H264.value]  # once, statically
+        assert _column(rrd, entity, "VideoStream:codec") == [want]  # once, statically
         assert not _column(rrd, entity, "EncodedImage:blob")
         samples = _column(rrd, entity, "VideoStream:sample")
         times = [t.total_seconds() for t in _column(rrd, entity, "sim_time") if t is not None]
         assert len(samples) == 11 and np.allclose(times, np.arange(11) * 0.1)  # every capture, at its time
-        frames = _decode(samples)
+        frames = _decode(samples, codec)
         assert len(frames) == 11 and all(f.shape == (64, 96, 3) for f in frames)
         assert np.ptp(frames[-1]) > 50  # a picture (floor, arm), not a flat or black frame
     compact(rrd)  # the session's end compacts: the video must stay playable
-    assert len(_decode(_column(rrd, "/cameras/head/image", "VideoStream:sample"))) == 11
+    assert len(_decode(_column(rrd, "/cameras/head/image", "VideoStream:sample"), codec)) == 11
 
 
 def test_camera_codec_jpeg_still_records_jpeg_images(tmp_path: Path) -> None:
@@ -77,7 +83,7 @@ def test_camera_codec_jpeg_still_records_jpeg_images(tmp_path: Path) -> None:
 
 
 def test_an_unknown_codec_lists_the_choices() -> None:
-    with pytest.raises(ConfigError, match=r"--camera-codec.*h264, jpeg"):
+    with pytest.raises(ConfigError, match=r"--camera-codec.*av1, h264, jpeg"):
         CameraConfig(codec="mpeg2")
     from app.operator.cameras import CameraSettings
 
@@ -85,11 +91,12 @@ def test_an_unknown_codec_lists_the_choices() -> None:
         CameraSettings(("head",), width=161, height=96)
 
 
-def test_the_encoder_logs_every_frame_by_close_with_a_keyframe_every_two_seconds(tmp_path: Path) -> None:
+@pytest.mark.parametrize("codec", ["av1", "h264"])
+def test_the_encoder_logs_every_frame_by_close_with_a_keyframe_every_two_seconds(tmp_path: Path, codec: str) -> None:
     rec = rr.RecordingStream("video_test")
     rrd = tmp_path / "stream.rrd"
     rec.save(rrd)
-    stream = VideoStreamLog(rec, "/cameras/x/image", 64, 48, rate_hz=10.0)
+    stream = VideoStreamLog(rec, "/cameras/x/image", 64, 48, rate_hz=10.0, codec=codec)
     times = [i * 0.1 for i in range(60) if i % 7 != 3]  # 6 s at 10 Hz with some captures dropped
     for t in times:
         frame = np.full((48, 64, 3), 90, np.uint8)
@@ -102,6 +109,8 @@ def test_the_encoder_logs_every_frame_by_close_with_a_keyframe_every_two_seconds
     keys = _column(rrd, "/cameras/x/image", "VideoStream:is_keyframe")
     key_times = [t for t, k in zip(times, keys, strict=True) if k]
     assert np.allclose(key_times, [0.0, 2.0, 4.0])  # capture time, not frame counts (some were dropped)
+    samples = _column(rrd, "/cameras/x/image", "VideoStream:sample")
+    assert len(_decode(samples[times.index(2.0):], codec)) == len(times) - times.index(2.0)  # seekable
     with pytest.raises(ConfigError, match="closed"):
         stream.frame(7.0, np.zeros((48, 64, 3), np.uint8))
 

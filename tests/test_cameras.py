@@ -126,7 +126,7 @@ def test_recording_has_layout_camera_frames_and_schema_paths(tmp_path) -> None:
     for chunk in reader.stream():
         names = {n for n in chunk.to_record_batch().schema.names if ":" in n}
         components.setdefault(chunk.entity_path, set()).update(names)
-        if "VideoStream:sample" in names:  # the default --camera-codec h264: one video sample per frame
+        if "VideoStream:sample" in names:  # the default --camera-codec av1: one video sample per frame
             rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
     assert rows == {"/cameras/track/image": 11, "/cameras/tool/image": 11}  # history: every frame at 10 Hz
     for name in ("track", "tool"):

@@ -92,9 +92,10 @@ class CameraConfig(Settings):
                                     unit="ms", ge=0, le=10_000)
     renderer: str = setting("auto", "--camera-renderer", "auto: PyBullet's EGL plugin where it loads, else "
                             "TinyRenderer", choices=("auto", "egl", "tiny"))
-    codec: str = setting("h264", "--camera-codec", "how recorded frames are stored: h264 (a Rerun VideoStream "
-                         "per camera, ~0.5 MB/min for two 320x240 cameras) or jpeg (one image per frame)",
-                         choices=("h264", "jpeg"))
+    codec: str = setting("av1", "--camera-codec", "how recorded frames are stored: av1 or h264 (a Rerun "
+                         "VideoStream per camera, ~2 MB/min for two 320x240 cameras; the viewer decodes AV1 itself, "
+                         "H.264 only with ffmpeg installed) or jpeg (an image per frame, ~11 MB/min)",
+                         choices=("av1", "h264", "jpeg"))
     quality: int = setting(60, "--camera-quality", "JPEG quality of the operator's frames and of recorded frames "
                            "with --camera-codec jpeg (60: ~13 MB/min for two 320x240 cameras)", ge=1, le=100)
     render_in: str = setting("process", "--render-in", "render in a separate process or in the loop's process",

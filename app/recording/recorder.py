@@ -230,12 +230,12 @@ class Recorder:
         self.rec.set_time("sim_time", duration=time_s)
         self.rec.log(path, rr.EncodedImage(contents=jpeg, media_type="image/jpeg"))
 
-    def video_frame(self, path: str, time_s: float, rgb: np.ndarray) -> None:
-        """Encode one RGB camera frame (H, W, 3) uint8 into the H.264 ``VideoStream`` on ``path`` at its capture
-        time ``time_s`` [s] (:mod:`app.recording.video`; each stream opens at its first frame)."""
+    def video_frame(self, path: str, time_s: float, rgb: np.ndarray, codec: str = "av1") -> None:
+        """Encode one RGB camera frame (H, W, 3) uint8 into the ``VideoStream`` on ``path`` (``codec``: h264 or av1)
+        at its capture time ``time_s`` [s] (:mod:`app.recording.video`; each stream opens at its first frame)."""
         if "videos" not in vars(self):
             self.videos = VideoStreams(self.rec)
-        self.videos.frame(path, time_s, rgb)
+        self.videos.frame(path, time_s, rgb, codec)
 
     def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
         """Log a camera's intrinsics (static) on its image entity ``/cameras/<name>/image``; OpenGL axes

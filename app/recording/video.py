@@ -1,21 +1,24 @@
-"""Camera frames recorded as H.264 video: one encoder per camera, each packet a Rerun ``VideoStream`` sample.
+"""Camera frames recorded as video: one encoder per camera, each packet a Rerun ``VideoStream`` sample.
 
-:class:`VideoStreamLog` encodes RGB frames with PyAV (libx264, yuv420p) and logs every packet as one sample on
-the camera's image entity (``/cameras/<name>/image``) at the frame's capture time on ``sim_time``; the codec
-is logged once, statically. The encoder runs with no B-frames and no lookahead (x264's ``zerolatency``), so each
-frame comes out as one presentable packet at once: a killed session keeps every frame that was logged, and
-nothing waits in the encoder but the frame being encoded. A keyframe every ``keyframe_s`` (2 s) of capture
-time, whatever frames were dropped, keeps seeking quick. :meth:`VideoStreamLog.close` drains the encoder.
+:class:`VideoStreamLog` encodes RGB frames with PyAV (yuv420p; ``VIDEO_CODECS``: AV1 with SVT-AV1, the default,
+which the native viewer decodes by itself, or H.264 with libx264, which it decodes only with the ffmpeg executable
+on PATH) and logs every packet as one sample on the camera's image entity (``/cameras/<name>/image``) at the
+frame's capture time on ``sim_time``; the codec is logged once, statically. The encoders run with no B-frames and
+no lookahead, so each frame comes out as one presentable packet at once: a killed session keeps every frame that
+was logged. A keyframe every ``keyframe_s`` (2 s) of capture time, whatever frames were dropped, keeps seeking
+quick. :class:`VideoStreams` runs a recording's encoders on one background thread; ``close`` drains them.
 
-Two 320x240 cameras at 10 Hz take ~0.3 MB per minute (JPEG at quality 60: ~13 MB); an encode costs ~1 ms
-per frame (``encode_s``), about half of it the RGB -> YUV conversion.
+Two 320x240 cameras at 10 Hz of pin_place take ~2 MB per minute (JPEG at quality 60: ~11 MB); an encode takes
+~1.2 ms per frame on an idle core (``encode_s``), the loop's own share (handing the frame over) ~0.1-0.5 ms.
 """
 
 from __future__ import annotations
 
+import os
 import queue
 import threading
 import time
+from dataclasses import dataclass
 from fractions import Fraction
 
 import av
@@ -25,16 +28,39 @@ import rerun as rr
 
 from app.core.errors import ConfigError
 
-ENCODERS = ("libx264", "h264")  # PyAV encoder names tried in order (its wheels ship libx264)
 TIME_BASE = Fraction(1, 1_000_000)  # packet timestamps [us]
-# no lookahead or B-frames (zerolatency), keyframes only where forced (every keyframe_s), IDR so each one starts
-# a decodable stream (with its SPS/PPS)
-X264_OPTIONS = {"preset": "veryfast", "tune": "zerolatency", "crf": "26", "forced-idr": "1",
-                "x264-params": "scenecut=0"}
+os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1: errors only (it prints a banner per encoder otherwise)
 
 
-def _open_encoder(width: int, height: int, rate_hz: float, keyframe_s: float) -> av.VideoCodecContext:
-    for name in ENCODERS:
+@dataclass(frozen=True)
+class VideoCodecSpec:
+    """An encoder for Rerun's ``VideoStream``: PyAV encoder names tried in order, the Rerun codec, encoder options.
+    Each must emit one packet per frame at once (no B-frames or lookahead) and honour forced keyframes."""
+
+    encoders: tuple[str, ...]
+    rerun_codec: rr.VideoCodec
+    options: dict[str, str]
+    viewer_note: str
+
+
+# h264: no lookahead or B-frames (zerolatency), keyframes only where forced (every keyframe_s), IDR so each one
+# starts a decodable stream with its SPS/PPS. av1: SVT-AV1's low-delay structure on one thread.
+VIDEO_CODECS: dict[str, VideoCodecSpec] = {
+    "h264": VideoCodecSpec(("libx264", "h264"), rr.VideoCodec.H264,
+                           {"preset": "veryfast", "tune": "zerolatency", "crf": "26", "forced-idr": "1",
+                            "x264-params": "scenecut=0"},
+                           "the native Rerun viewer decodes H.264 with the ffmpeg executable on PATH"),
+    "av1": VideoCodecSpec(("libsvtav1",), rr.VideoCodec.AV1,
+                          {"preset": "10", "crf": "35", "svtav1-params": "pred-struct=1:lp=1"},
+                          "the native Rerun viewer decodes AV1 by itself (not on Linux arm64)"),
+}
+
+
+def _open_encoder(codec: str, width: int, height: int, rate_hz: float, keyframe_s: float) -> av.VideoCodecContext:
+    if codec not in VIDEO_CODECS:
+        raise ConfigError(f"video codec {codec!r}: choose one of {', '.join(VIDEO_CODECS)}")
+    spec = VIDEO_CODECS[codec]
+    for name in spec.encoders:
         try:
             ctx = av.CodecContext.create(name, "w")
         except (av.FFmpegError, ValueError):
@@ -44,16 +70,16 @@ def _open_encoder(width: int, height: int, rate_hz: float, keyframe_s: float) ->
         ctx.gop_size = max(1, round(2 * keyframe_s * rate_hz))  # a backstop: keyframes are forced by capture time
         ctx.max_b_frames = 0
         ctx.thread_count = 1  # the loop and the render processes share the cores
-        if name == "libx264":
-            ctx.options = dict(X264_OPTIONS)
+        if name == spec.encoders[0]:
+            ctx.options = dict(spec.options)
         ctx.open()
         return ctx
-    raise ConfigError(f"PyAV has none of the H.264 encoders {', '.join(ENCODERS)}; record the cameras with "
+    raise ConfigError(f"PyAV has none of the {codec} encoders {', '.join(spec.encoders)}; record the cameras with "
                       "--camera-codec jpeg")
 
 
 class VideoStreamLog:
-    """One camera's H.264 stream in a recording (see the module docstring).
+    """One camera's video stream in a recording (see the module docstring).
 
     Args:
         rec: the recording to log into.
@@ -61,19 +87,20 @@ class VideoStreamLog:
         width, height: frame size [px]; both must be even (yuv420p halves the chroma planes).
         rate_hz: nominal capture rate [Hz] (the encoder's rate control; frames may come at any times).
         keyframe_s: longest capture time [s] between keyframes.
+        codec: a key of ``VIDEO_CODECS`` (h264 or av1).
     """
 
     def __init__(self, rec: rr.RecordingStream, path: str, width: int, height: int, rate_hz: float = 10.0,
-                 keyframe_s: float = 2.0) -> None:
+                 keyframe_s: float = 2.0, codec: str = "av1") -> None:
         if width % 2 or height % 2 or width < 16 or height < 16:
-            raise ConfigError(f"--camera-size {width}x{height}: H.264 video needs an even width and height of at "
-                              "least 16 px (e.g. 320x240); or record with --camera-codec jpeg")
+            raise ConfigError(f"--camera-size {width}x{height}: video needs an even width and height of at least "
+                              "16 px (e.g. 320x240); or record with --camera-codec jpeg")
         if not rate_hz > 0 or not keyframe_s > 0:
             raise ConfigError(f"video stream {path}: need rate_hz > 0 [Hz] and keyframe_s > 0 [s], got {rate_hz}, "
                               f"{keyframe_s}")
         self.rec, self.path, self.width, self.height = rec, path, width, height
         self.keyframe_s = keyframe_s
-        self._ctx = _open_encoder(width, height, rate_hz, keyframe_s)
+        self._ctx = _open_encoder(codec, width, height, rate_hz, keyframe_s)
         self._times: dict[int, float] = {}  # pts [us] -> capture time [s] of frames inside the encoder
         self._last_pts = -1
         self._key_s = -np.inf  # [s] capture time of the last forced keyframe
@@ -81,7 +108,7 @@ class VideoStreamLog:
         self.packets = 0  # samples logged
         self.bytes = 0  # [bytes] of samples logged
         self.encode_s = 0.0  # [s] wall time spent converting and encoding
-        rec.log(path, rr.VideoStream(codec=rr.VideoCodec.H264), static=True)
+        rec.log(path, rr.VideoStream(codec=VIDEO_CODECS[codec].rerun_codec), static=True)
 
     def frame(self, time_s: float, rgb: np.ndarray) -> None:
         """Encode one RGB frame (height, width, 3) uint8 captured at ``time_s`` [s] and log its packet."""
@@ -127,7 +154,7 @@ class VideoStreamLog:
 
 
 class VideoStreams:
-    """The H.264 streams of one recording by image entity, each opened at its camera's first frame (its size),
+    """The video streams of one recording by image entity, each opened at its camera's first frame (its size),
     encoded on one background thread so the control loop only hands frames over (x264 and OpenCV's colour
     conversion release the GIL). At most ``queue_frames`` frames wait; beyond that :meth:`frame` blocks until
     the encoder catches up. An encoder error is raised by the next :meth:`frame` or by :meth:`close`."""
@@ -135,28 +162,32 @@ class VideoStreams:
     def __init__(self, rec: rr.RecordingStream, rate_hz: float = 10.0, queue_frames: int = 8) -> None:
         self.rec, self.rate_hz = rec, rate_hz
         self.streams: dict[str, VideoStreamLog] = {}
-        self._queue: queue.Queue[tuple[str, float, np.ndarray] | None] = queue.Queue(maxsize=queue_frames)
+        self._queue: queue.Queue[tuple[str, float, np.ndarray, str] | None] = queue.Queue(maxsize=queue_frames)
         self._error: BaseException | None = None
         self._thread: threading.Thread | None = None
 
-    def frame(self, path: str, time_s: float, rgb: np.ndarray) -> None:
-        """Queue one RGB frame (H, W, 3) uint8 for the stream on ``path`` at capture time ``time_s`` [s]."""
+    def frame(self, path: str, time_s: float, rgb: np.ndarray, codec: str = "av1") -> None:
+        """Queue one RGB frame (H, W, 3) uint8 for the stream on ``path`` at capture time ``time_s`` [s] (the
+        stream's ``codec``, a key of ``VIDEO_CODECS``, is set by its first frame)."""
         self._raise()
+        if codec not in VIDEO_CODECS:
+            raise ConfigError(f"video codec {codec!r}: choose one of {', '.join(VIDEO_CODECS)}")
         if self._thread is None:
             self._thread = threading.Thread(target=self._run, name="video-encoder", daemon=True)
             self._thread.start()
-        self._queue.put((path, time_s, rgb))
+        self._queue.put((path, time_s, rgb, codec))
 
     def _run(self) -> None:
         while (item := self._queue.get()) is not None:
             if self._error is not None:
                 continue  # keep draining so frame() never blocks on a dead encoder
-            path, time_s, rgb = item
+            path, time_s, rgb, codec = item
             try:
                 stream = self.streams.get(path)
                 if stream is None:
                     height, width = rgb.shape[:2]
-                    stream = self.streams[path] = VideoStreamLog(self.rec, path, width, height, self.rate_hz)
+                    stream = self.streams[path] = VideoStreamLog(self.rec, path, width, height, self.rate_hz,
+                                                                 codec=codec)
                 stream.frame(time_s, rgb)
             except Exception as exc:  # raised in the loop's thread by the next frame() or close()
                 self._error = exc

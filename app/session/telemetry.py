@@ -37,8 +37,8 @@ class TelemetrySink(Protocol):
     def image(self, path: str, time_s: float, jpeg: bytes) -> None:
         """Log a JPEG image on ``path`` at its capture time ``time_s`` [s]."""
 
-    def video_frame(self, path: str, time_s: float, rgb: np.ndarray) -> None:
-        """Encode an RGB frame (H, W, 3) uint8 into the H.264 video on ``path`` at its capture time ``time_s`` [s]."""
+    def video_frame(self, path: str, time_s: float, rgb: np.ndarray, codec: str = "av1") -> None:
+        """Encode an RGB frame (H, W, 3) uint8 into the video (h264, av1) on ``path`` at capture time ``time_s`` [s]."""
 
     def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
         """Log a camera's intrinsics (static): image size [px] and focal length [px]."""
@@ -94,7 +94,7 @@ class NullSink:
     def image(self, path: str, time_s: float, jpeg: bytes) -> None:
         return None
 
-    def video_frame(self, path: str, time_s: float, rgb: np.ndarray) -> None:
+    def video_frame(self, path: str, time_s: float, rgb: np.ndarray, codec: str = "av1") -> None:
         return None
 
     def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
@@ -165,8 +165,8 @@ class RecordingSink:
     def image(self, path: str, time_s: float, jpeg: bytes) -> None:
         self.recorder.image(path, time_s, jpeg)
 
-    def video_frame(self, path: str, time_s: float, rgb: np.ndarray) -> None:
-        self.recorder.video_frame(path, time_s, rgb)
+    def video_frame(self, path: str, time_s: float, rgb: np.ndarray, codec: str = "av1") -> None:
+        self.recorder.video_frame(path, time_s, rgb, codec)
 
     def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
         self.recorder.pinhole(path, width, height, focal_px)

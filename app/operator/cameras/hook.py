@@ -29,7 +29,7 @@ from app.robot.robot_model import Pose
 from app.session.context import SessionInfo, TickContext
 from app.session.hooks import SessionHook
 
-CODECS = ("h264", "jpeg")  # recorded as: an H.264 VideoStream per camera, or one JPEG EncodedImage per frame
+CODECS = ("av1", "h264", "jpeg")  # recorded as a VideoStream per camera (h264, av1) or a JPEG image per frame
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,8 @@ class CameraSettings:
         jpeg_quality: 1..100 of the operator's frames and of JPEG recordings (60: two cameras at the defaults
             record ~13 MB per minute as JPEG).
         max_in_flight: frames of one camera rendering at once before captures wait (headless) or drop.
-        codec: how frames are recorded, one of ``CODECS``: ``h264`` (a video stream per camera) or ``jpeg``.
+        codec: how frames are recorded, one of ``CODECS``: ``h264`` or ``av1`` (a video stream per camera) or
+            ``jpeg`` (an image per frame).
     """
 
     names: tuple[str, ...]
@@ -57,7 +58,7 @@ class CameraSettings:
     render_in: str = "process"
     jpeg_quality: int = 60
     max_in_flight: int = 2
-    codec: str = "h264"
+    codec: str = "av1"
 
     def __post_init__(self) -> None:
         if not (16 <= self.width <= 4096 and 16 <= self.height <= 4096):
@@ -71,9 +72,9 @@ class CameraSettings:
             raise ConfigError(f"--camera-quality must lie in 1..100, got {self.jpeg_quality}")
         if self.codec not in CODECS:
             raise ConfigError(f"--camera-codec {self.codec!r}: choose one of {', '.join(CODECS)}")
-        if self.codec == "h264" and (self.width % 2 or self.height % 2):
-            raise ConfigError(f"--camera-size {self.width}x{self.height}: H.264 video needs an even width and "
-                              "height (e.g. 320x240); or record with --camera-codec jpeg")
+        if self.codec != "jpeg" and (self.width % 2 or self.height % 2):
+            raise ConfigError(f"--camera-size {self.width}x{self.height}: {self.codec} video needs an even width "
+                              "and height (e.g. 320x240); or record with --camera-codec jpeg")
 
 
 def rig_geometry(sim: Sim, home: Pose, target: np.ndarray | None) -> RigGeometry:
@@ -127,13 +128,13 @@ class CameraHook(SessionHook):
         self.backend = ""
         self._latency: list[float] = []
         self._render_s: list[float] = []
-        self._encode_s: list[float] = []  # [s] the loop's time per recorded H.264 frame (encode and log)
+        self._encode_s: list[float] = []  # [s] the loop's time per recorded video frame (handed to the encoder)
 
     def on_start(self, info: SessionInfo) -> None:
         s = self.settings
         self._sim, self._sink, self._dt_s = info.sim, info.sink, info.cfg.loop_dt_s
         self.headless = info.cfg.headless
-        self._video = s.codec == "h264" and info.cfg.record_path is not None  # the render returns RGB to encode
+        self._video = s.codec != "jpeg" and info.cfg.record_path is not None  # the render returns RGB to encode
         self.geometry = rig_geometry(info.sim, info.home_pose, info.camera_target)
         self.mounts: dict[str, Mount] = {n: CAMERAS[n].mount(self.geometry) for n in s.names}
         self._steered = [m for m in self.mounts.values() if isinstance(m, AltAzMount)]
@@ -211,7 +212,7 @@ class CameraHook(SessionHook):
                     self._sink.image(f"/cameras/{name}/image", frame.time_s, jpeg)
                     continue
                 t0 = time.perf_counter()
-                self._sink.video_frame(f"/cameras/{name}/image", frame.time_s, rgb)
+                self._sink.video_frame(f"/cameras/{name}/image", frame.time_s, rgb, self.settings.codec)
                 self._encode_s.append(time.perf_counter() - t0)
             self._arrived.append(frame)
 

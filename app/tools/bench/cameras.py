@@ -5,9 +5,10 @@ A paced (real-time) pin_place session with the hydraulic backend, the scripted o
 there is no display) and recording on, for ``--duration`` simulated seconds (default 20). Reported: the
 share of ticks whose work overran the tick period (goal < 1 %), the tick p50/p99 [ms] (goal p99 < 10 ms),
 ticks that fell behind the wall clock, captures dropped while frames were still rendering, the mean render
-CPU time per frame [ms] in the render processes and the mean H.264 encode time per frame [ms] in the loop,
+CPU time per frame [ms] in the render processes and the loop's time per recorded video frame [ms] (handing it
+to the encoder thread),
 the recording's size [MB per simulated minute] (before compaction) and the frames recorded per camera.
-``--codec`` chooses the recorded codec (h264 or jpeg) and ``--no-record``, ``--no-console`` and
+``--codec`` chooses the recorded codec (av1, h264 or jpeg) and ``--no-record``, ``--no-console`` and
 ``--cameras none`` take parts out for comparison. Exit status 0 always: goals are reported, not enforced.
 """
 
@@ -64,7 +65,7 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="python main.py bench cameras", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--cameras", default="head+tool", help="camera configuration (default head+tool)")
-    parser.add_argument("--codec", default="h264", help="recorded camera codec: h264 or jpeg (default h264)")
+    parser.add_argument("--codec", default="av1", help="recorded camera codec: av1, h264 or jpeg (default av1)")
     parser.add_argument("--duration", type=float, default=20.0, metavar="S", help="simulated seconds (default 20)")
     parser.add_argument("--render-in", default="process", help="process or loop (default process)")
     parser.add_argument("--no-record", action="store_true", help="without the recording")
