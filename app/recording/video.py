@@ -107,7 +107,7 @@ class VideoStreamLog:
         self.frames = 0  # frames encoded
         self.packets = 0  # samples logged
         self.bytes = 0  # [bytes] of samples logged
-        self.encode_s = 0.0  # [s] wall time spent converting and encoding
+        self.encode_s = 0.0  # [s] CPU time of the encoding thread spent converting and encoding
         rec.log(path, rr.VideoStream(codec=VIDEO_CODECS[codec].rerun_codec), static=True)
 
     def frame(self, time_s: float, rgb: np.ndarray) -> None:
@@ -117,7 +117,7 @@ class VideoStreamLog:
                               f"frame, got {rgb.shape} {rgb.dtype}; a stream keeps one size")
         if self._ctx is None:
             raise ConfigError(f"video stream {self.path} is closed; frames after the session's end are not recorded")
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         yuv = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2YUV_I420)  # BT.601 limited range, as swscale
         frame = av.VideoFrame.from_ndarray(yuv, format="yuv420p")
         pts = max(round(time_s * 1e6), self._last_pts + 1)  # strictly increasing, as the encoder requires
@@ -127,7 +127,7 @@ class VideoStreamLog:
             self._key_s = time_s
         self._times[pts] = time_s
         packets = self._ctx.encode(frame)
-        self.encode_s += time.perf_counter() - t0
+        self.encode_s += time.thread_time() - t0
         self.frames += 1
         self._log(packets)
 
@@ -147,9 +147,9 @@ class VideoStreamLog:
         ctx, self._ctx = self._ctx, None
         if ctx is None:
             return
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         packets = ctx.encode(None)
-        self.encode_s += time.perf_counter() - t0
+        self.encode_s += time.thread_time() - t0
         self._log(packets)
 
 
@@ -204,7 +204,7 @@ class VideoStreams:
 
     @property
     def encode_s(self) -> float:
-        """Encoder thread time [s] spent converting and encoding, all streams."""
+        """Encoder thread CPU time [s] spent converting and encoding, all streams."""
         return sum(s.encode_s for s in self.streams.values())
 
     def close(self) -> None:

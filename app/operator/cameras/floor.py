@@ -24,7 +24,6 @@ class CheckerFloor:
 
     def __init__(self) -> None:
         self.colours = np.zeros((2, 3), dtype=np.uint8)  # square colour by parity of floor(x) + floor(y)
-        self._rays: dict[tuple[int, int, float], np.ndarray] = {}
 
     def calibrate(self, client: BulletClient) -> None:
         """Measure the two square colours from PyBullet's rendering of ``plane.urdf`` (loaded, then removed)."""
@@ -39,28 +38,25 @@ class CheckerFloor:
             self.colours[parity] = np.asarray(rgba, np.uint8).reshape(16, 16, 4)[8, 8, :3]
         client.removeBody(floor)
 
-    def _camera_rays(self, view: CameraView) -> np.ndarray:
-        """Per-pixel ray directions in camera axes with z = -1, shape (H, W, 3) (cached per intrinsics)."""
-        key = (view.width, view.height, view.fov_y_deg)
-        if key not in self._rays:
-            f = view.focal_px
-            u = (np.arange(view.width) + 0.5 - view.width / 2) / f
-            v = -(np.arange(view.height) + 0.5 - view.height / 2) / f
-            rays = np.empty((view.height, view.width, 3))
-            rays[..., 0], rays[..., 1], rays[..., 2] = u[None, :], v[:, None], -1.0
-            self._rays[key] = rays
-        return self._rays[key]
-
     def composite(self, view: CameraView, rgb: np.ndarray, depth: np.ndarray) -> np.ndarray:
-        """``rgb`` (H, W, 3) uint8 with the floor drawn where it is nearer than the z-buffer ``depth`` (H, W)."""
-        d = self._camera_rays(view) @ view.rotation.T  # (H, W, 3) world directions, unit camera-axis depth
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = -view.eye[2] / d[..., 2]  # [m] camera-axis depth of the floor along each ray
-        n, far = view.near_m, view.far_m
-        scene = far * n / (far - (far - n) * depth)  # [m] camera-axis depth of what was rendered
-        show = (d[..., 2] < 0) & (t > n) & (t < np.minimum(scene, far))
-        x = view.eye[0] + t[show] * d[..., 0][show]
-        y = view.eye[1] + t[show] * d[..., 1][show]
-        out = rgb.copy()
-        out[show] = self.colours[(np.floor(x).astype(np.int64) + np.floor(y).astype(np.int64)) & 1]
+        """``rgb`` (H, W, 3) uint8 with the floor drawn where it is nearer than the z-buffer ``depth`` (H, W).
+
+        In float32 and whole-image passes without fancy indexing (~1.8 ms at 320x240, half the float64 version's
+        time: the cost is memory traffic); each pixel's world ray is ``u * right + v * up - back``."""
+        f, rot = view.focal_px, view.rotation.astype(np.float32)
+        u = (np.arange(view.width, dtype=np.float32) + np.float32(0.5 - view.width / 2)) / np.float32(f)
+        v = ((np.arange(view.height, dtype=np.float32) + np.float32(0.5 - view.height / 2)) / np.float32(-f))[:, None]
+        ray = [(rot[i, 0] * u - rot[i, 2])[None, :] + rot[i, 1] * v for i in range(3)]  # world x, y, z (H, W) each
+        ex, ey, ez = (np.float32(c) for c in view.eye)
+        n, far = np.float32(view.near_m), np.float32(view.far_m)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            t = -ez / ray[2]  # [m] camera-axis depth of the floor along each ray
+            floor_depth = (far / (far - n)) * (1 - n / t)  # its z-buffer value
+            show = (ray[2] < 0) & (t > n) & (t < far) & (floor_depth < depth)
+            odd = ((np.floor(ex + t * ray[0]).astype(np.int32) + np.floor(ey + t * ray[1]).astype(np.int32)) & 1
+                   ).astype(bool)
+        out = np.empty_like(rgb)
+        for k in range(3):
+            floor = np.where(odd, self.colours[1, k], self.colours[0, k])
+            np.copyto(out[..., k], np.where(show, floor, rgb[..., k]))
         return out

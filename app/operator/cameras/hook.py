@@ -29,6 +29,7 @@ from app.robot.robot_model import Pose
 from app.session.context import SessionInfo, TickContext
 from app.session.hooks import SessionHook
 
+LATE_DEFER_PERIODS = 0.5  # a capture waits for the loop to catch up at most this share of a capture period
 CODECS = ("av1", "h264", "jpeg")  # recorded as a VideoStream per camera (h264, av1) or a JPEG image per frame
 
 
@@ -129,6 +130,9 @@ class CameraHook(SessionHook):
         self._latency: list[float] = []
         self._render_s: list[float] = []
         self._encode_s: list[float] = []  # [s] the loop's time per recorded video frame (handed to the encoder)
+        self.deferred = 0  # ticks a due capture waited because the loop was late (interactive)
+        self._loop_cpu_s, self._ticks = 0.0, 0  # the loop thread's CPU time [s] in after_tick, and its calls
+        self._wall_offset = np.inf  # [s] least wall-clock minus loop time seen (interactive lateness)
 
     def on_start(self, info: SessionInfo) -> None:
         s = self.settings
@@ -232,16 +236,31 @@ class CameraHook(SessionHook):
             self._shown_s = self._captured.popleft()
             self._latency.append(delay)
 
+    def _late(self, time_s: float) -> bool:
+        """Interactive: True while the loop runs more than one tick behind the wall clock (measured from the
+        tick it was furthest ahead), so a capture can wait for a tick with time to spare."""
+        if self.headless:
+            return False
+        offset = time.perf_counter() - time_s
+        self._wall_offset = min(self._wall_offset, offset)
+        return offset - self._wall_offset > self._dt_s
+
     def after_tick(self, ctx: TickContext) -> None:
+        cpu0 = time.thread_time()
         self._steer(ctx.observation, ctx.dt_s)
         if ctx.time_s >= self._next_s - 1e-9:
-            self._move(ctx.observation, 0.0)  # the views are placed only when they are captured
-            self._capture(ctx.time_s)
+            if self._late(ctx.time_s) and ctx.time_s < self._next_s + LATE_DEFER_PERIODS / self.settings.rate_hz:
+                self.deferred += 1  # the loop is behind: capture on a later tick, when it has caught up
+            else:
+                self._move(ctx.observation, 0.0)  # the views are placed only when they are captured
+                self._capture(ctx.time_s)
         for channel in self.channels:
             self._receive(channel.renderer.poll())
         self._deliver(ctx.time_s)
         self._now_s = ctx.time_s
         ctx.sink.scalars(self.scalars())
+        self._loop_cpu_s += time.thread_time() - cpu0
+        self._ticks += 1
 
     def scalars(self) -> dict[str, np.ndarray]:
         """Video latency [s] and the steered mounts' pointing, per tick (``/telemetry/latency/video_s``, ...)."""
@@ -266,7 +285,8 @@ class CameraHook(SessionHook):
         return {"cameras": {
             "names": list(s.names), "width": s.width, "height": s.height, "rate_hz": s.rate_hz,
             "renderer": self.backend, "render_in": s.render_in, "frames": dict(self.frames),
-            "dropped": self.dropped, "render_cpu_s": float(np.sum(self._render_s)),
+            "dropped": self.dropped, "deferred": self.deferred, "render_cpu_s": float(np.sum(self._render_s)),
+            "loop_cpu_us_per_tick": 1e6 * self._loop_cpu_s / self._ticks if self._ticks else None,
             "render_ms_mean": 1e3 * float(np.mean(self._render_s)) if self._render_s else None,
             "codec": s.codec,
             "encode_ms_mean": 1e3 * float(np.mean(self._encode_s)) if self._encode_s else None,

@@ -199,7 +199,7 @@ class Mirror:
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(view.height, view.width, 4)[:, :, :3]
         if self.floor is None:
             return rgb
-        return self.floor.composite(view, rgb, np.asarray(depth, dtype=np.float64).reshape(view.height, view.width))
+        return self.floor.composite(view, rgb, np.asarray(depth, dtype=np.float32).reshape(view.height, view.width))
 
     def close(self) -> None:
         """Disconnect the mirror's client."""
