@@ -14,6 +14,7 @@ Two 320x240 cameras at 10 Hz of pin_place take ~2 MB per minute (JPEG at quality
 
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
 import threading
@@ -29,6 +30,7 @@ import rerun as rr
 from app.core.errors import ConfigError
 
 TIME_BASE = Fraction(1, 1_000_000)  # packet timestamps [us]
+ENCODER_NICENESS = 5  # the encoder thread yields a shared core to the control loop (it still runs: a full queue blocks)
 os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1: errors only (it prints a banner per encoder otherwise)
 
 
@@ -178,6 +180,9 @@ class VideoStreams:
         self._queue.put((path, time_s, rgb, codec))
 
     def _run(self) -> None:
+        if hasattr(os, "setpriority") and hasattr(threading, "get_native_id"):  # Linux: this thread alone
+            with contextlib.suppress(OSError):
+                os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), ENCODER_NICENESS)
         while (item := self._queue.get()) is not None:
             if self._error is not None:
                 continue  # keep draining so frame() never blocks on a dead encoder
