@@ -201,3 +201,19 @@ def test_egl_renders_where_its_plugin_loads() -> None:
         image = mirror.render(view)
     mirror.close()
     assert mirror.backend == "egl" and image.shape == (48, 64, 3) and image.std() > 10
+
+
+def test_auto_renderer_takes_egl_for_large_images_on_software_opengl() -> None:
+    from app.operator.cameras.mirror import SOFTWARE_EGL_MIN_PIXELS, Mirror
+
+    small = Mirror("auto", pixels=320 * 240)
+    try:
+        if "software OpenGL" not in small.note:
+            pytest.skip(f"no software-OpenGL EGL here (auto gave {small.backend}: {small.note or 'hardware OpenGL'})")
+        large = Mirror("auto", pixels=SOFTWARE_EGL_MIN_PIXELS)
+        try:
+            assert small.backend == "tiny" and large.backend == "egl"  # TinyRenderer's cost grows with the pixels
+        finally:
+            large.close()
+    finally:
+        small.close()

@@ -146,7 +146,8 @@ class CameraHook(SessionHook):
         groups = [(n,) for n in s.names] if s.render_in == "process" else [s.names]
         try:
             factory = self._factory or (lambda: make_renderer(s.render_in, s.renderer, s.jpeg_quality,
-                                                              interactive=not self.headless))
+                                                              interactive=not self.headless,
+                                                              pixels=s.width * s.height))
             self.channels = [_Channel(factory(), names) for names in groups]
             for channel in self.channels:
                 channel.renderer.launch()  # render processes start up in parallel

@@ -27,6 +27,9 @@ from app.operator.cameras.rig import CameraView
 
 RENDERERS = ("auto", "egl", "tiny")
 SOFTWARE_GL = ("llvmpipe", "softpipe", "swrast", "swiftshader")  # GL_RENDERER names of CPU OpenGL
+# from this many pixels per image, ``auto`` renders with EGL even on software OpenGL: llvmpipe takes ~30 ms a frame
+# whatever its size, TinyRenderer's fill cost grows with the pixels (320x240: 5-13 ms, 640x480: 24-55 ms)
+SOFTWARE_EGL_MIN_PIXELS = 640 * 480
 
 
 @dataclass(frozen=True)
@@ -124,10 +127,11 @@ class Mirror:
         renderer: ``auto``: EGL where the plugin loads on a hardware OpenGL driver; on a software one
             (Mesa llvmpipe, ~20 ms per frame whatever its size) or without EGL, TinyRenderer with the
             analytic floor of :mod:`app.operator.cameras.floor` (~3x faster than TinyRenderer drawing the floor).
-            ``egl``: EGL, or fail if it does not load. ``tiny``: TinyRenderer.
+            From ``SOFTWARE_EGL_MIN_PIXELS`` per image (``pixels``, the cameras' width x height) ``auto`` takes
+            EGL on software OpenGL too. ``egl``: EGL, or fail if it does not load. ``tiny``: TinyRenderer.
     """
 
-    def __init__(self, renderer: str = "auto") -> None:
+    def __init__(self, renderer: str = "auto", pixels: int = 0) -> None:
         if renderer not in RENDERERS:
             raise ConfigError(f"camera renderer {renderer!r}: choose one of {', '.join(RENDERERS)}")
         self.client = BulletClient(connection_mode=pybullet.DIRECT)
@@ -140,6 +144,7 @@ class Mirror:
                 loaded, text = _load_egl(probe)
                 probe.disconnect()
                 software = next((s for s in SOFTWARE_GL if s in text.lower()), "") if loaded >= 0 else ""
+                software = "" if pixels >= SOFTWARE_EGL_MIN_PIXELS else software
             plugin = -1 if software else _load_egl(self.client)[0]
             if plugin >= 0:
                 self.backend = "egl"

@@ -121,12 +121,12 @@ class Renderer(ABC):
 class LoopRenderer(Renderer):
     """Renders synchronously in the loop's process (deterministic, no pipe; costs the loop the render time)."""
 
-    def __init__(self, renderer: str = "auto", quality: int = 60) -> None:
-        self.renderer, self.quality = renderer, quality
+    def __init__(self, renderer: str = "auto", quality: int = 60, pixels: int = 0) -> None:
+        self.renderer, self.quality, self.pixels = renderer, quality, pixels
         self._done: deque[RenderedFrame] = deque()
 
     def start(self, scene: SceneDescription) -> None:
-        self.mirror = Mirror(self.renderer)
+        self.mirror = Mirror(self.renderer, self.pixels)
         self.backend = self.mirror.backend
         self.mirror.build(scene)
 
@@ -166,8 +166,9 @@ def _yield_to_the_loop(niceness: int) -> None:
         os.nice(niceness)
 
 
-def worker_main(fd: int, renderer: str, quality: int, niceness: int = 0) -> None:
-    """Render process main (``python -m app.operator.cameras.worker FD RENDERER QUALITY NICENESS``): build the mirror,
+def worker_main(fd: int, renderer: str, quality: int, niceness: int = 0, pixels: int = 0) -> None:
+    """Render process main (``python -m app.operator.cameras.worker FD RENDERER QUALITY NICENESS PIXELS``): build the
+    mirror (``pixels``: the image size for ``auto``'s choice),
     answer requests on the connection ``fd`` until "stop" or the session's end of the pipe closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group; the session stops us
     if niceness:  # interactive: the control loop wins the CPU; frames may come late, ticks may not
@@ -180,7 +181,7 @@ def worker_main(fd: int, renderer: str, quality: int, niceness: int = 0) -> None
         stderr = os.dup(2)
         os.dup2(devnull, 2)  # the EGL plugin's device banner, while the client starts
         try:
-            mirror = Mirror(renderer)
+            mirror = Mirror(renderer, pixels)
         finally:
             os.dup2(stderr, 2)
         conn.send(("ready", mirror.backend))
@@ -208,8 +209,8 @@ class ProcessRenderer(Renderer):
     main module) is forked or re-imported.
     """
 
-    def __init__(self, renderer: str = "auto", quality: int = 60, niceness: int = 0) -> None:
-        self.renderer, self.quality, self.niceness = renderer, quality, niceness
+    def __init__(self, renderer: str = "auto", quality: int = 60, niceness: int = 0, pixels: int = 0) -> None:
+        self.renderer, self.quality, self.niceness, self.pixels = renderer, quality, niceness, pixels
         self._pending = 0
         self._proc: subprocess.Popen | None = None
 
@@ -220,7 +221,7 @@ class ProcessRenderer(Renderer):
         root = Path(__file__).resolve().parents[3]
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")]))}
         argv = [sys.executable, "-m", "app.operator.cameras.worker", str(theirs.fileno()), self.renderer,
-                str(self.quality), str(self.niceness)]
+                str(self.quality), str(self.niceness), str(self.pixels)]
         self._proc = subprocess.Popen(argv, pass_fds=[theirs.fileno()], env=env, stdin=subprocess.DEVNULL, cwd=root)
         theirs.close()
         self._conn = Wire(ours)
@@ -293,8 +294,9 @@ class ProcessRenderer(Renderer):
 RENDER_IN: dict[str, type[Renderer]] = {"process": ProcessRenderer, "loop": LoopRenderer}
 
 
-def make_renderer(where: str, renderer: str, quality: int, interactive: bool = False) -> Renderer:
-    """A backend by name (``RENDER_IN``); ``renderer`` is auto/egl/tiny, ``quality`` the JPEG quality 1..100.
+def make_renderer(where: str, renderer: str, quality: int, interactive: bool = False, pixels: int = 0) -> Renderer:
+    """A backend by name (``RENDER_IN``); ``renderer`` is auto/egl/tiny, ``quality`` the JPEG quality 1..100,
+    ``pixels`` the cameras' width x height (``auto`` takes EGL for large images, :class:`Mirror`).
     For an interactive session a render process runs at idle priority (SCHED_IDLE) below the loop; headless,
     the loop waits for its frames, so it runs at the loop's priority."""
     if where not in RENDER_IN:
@@ -302,6 +304,6 @@ def make_renderer(where: str, renderer: str, quality: int, interactive: bool = F
     if not 1 <= quality <= 100:
         raise ConfigError(f"JPEG quality must lie in 1..100, got {quality}")
     if where == "process":
-        return ProcessRenderer(renderer, quality, INTERACTIVE_NICENESS if interactive else 0)
-    return RENDER_IN[where](renderer, quality)
+        return ProcessRenderer(renderer, quality, INTERACTIVE_NICENESS if interactive else 0, pixels)
+    return RENDER_IN[where](renderer, quality, pixels=pixels)
 
