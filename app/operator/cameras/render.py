@@ -258,12 +258,14 @@ class ProcessRenderer(Renderer):
         self._pending += 1
 
     def poll(self) -> list[RenderedFrame]:
-        out = []
+        out: list[RenderedFrame] = []
+        if not self._pending:  # nothing asked for: no system call
+            return out
         for kind, payload in self._conn.take():  # type: ignore[misc]
             self._check(kind, payload)
             self._pending -= 1
-            out.append(payload)
-        return out  # type: ignore[return-value]
+            out.append(payload)  # type: ignore[arg-type]
+        return out
 
     def wait(self) -> RenderedFrame:
         if not self._pending:
