@@ -1,13 +1,14 @@
 """The camera hook: moves the mounts every tick, captures the selected cameras at ``rate_hz`` of simulated
 time, renders them off the loop (see :mod:`app.operator.cameras.render`), records them on ``sim_time`` with the
-camera frusta (``codec``: an H.264 ``VideoStream`` per camera, :mod:`app.recording.video`, or one JPEG image per
-frame) and delivers JPEG frames to the operator after ``video_delay_s``.
+camera frusta (``codec``: an AV1 or H.264 ``VideoStream`` per camera, :mod:`app.recording.video`, or one JPEG
+image per frame) and delivers JPEG frames to the operator after ``video_delay_s``.
 
 Headless sessions never wait for a frame except to bound the frames in flight (``max_in_flight``): the
 images are recorded at their capture time either way, so the recording does not depend on machine
 speed, and an image counts as shown at capture + delay. Interactive sessions never wait at all: a
-capture is dropped (and counted) while ``max_in_flight`` frames are still rendering, and a frame is
-shown once it has arrived *and* its delay has passed, so the measured video latency includes rendering.
+capture is dropped (and counted) while ``max_in_flight`` frames are still rendering, waits (``deferred``, at
+most ``LATE_DEFER_PERIODS`` of a capture period) while the loop is more than a tick behind the wall clock, and
+a frame is shown once it has arrived *and* its delay has passed, so the measured video latency includes rendering.
 """
 
 from __future__ import annotations
