@@ -130,3 +130,15 @@ def test_a_message_sent_in_pieces_is_taken_only_once_whole() -> None:
     with pytest.raises(EOFError):
         wire.wait(1.0)
     wire.close()
+
+
+def test_a_recording_cut_short_keeps_playable_video_after_repair(tmp_path: Path) -> None:
+    from app.recording.repair import repair
+
+    rrd = tmp_path / "cut.rrd"
+    _record(rrd, "av1", seconds=2.0)
+    data = rrd.read_bytes()
+    rrd.write_bytes(data[: len(data) * 2 // 3])  # the file a killed session leaves: no footer, a torn last chunk
+    repair(rrd)
+    samples = _column(rrd, "/cameras/head/image", "VideoStream:sample")
+    assert len(samples) >= 5 and len(_decode(samples, "av1")) == len(samples)  # every kept frame decodes
