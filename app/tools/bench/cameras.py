@@ -82,10 +82,10 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="python main.py bench cameras", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--cameras", default="head+tool", help="camera configuration (default head+tool)")
-    parser.add_argument("--codec", default="av1", help="recorded camera codec: av1, h264 or jpeg (default av1)")
+    parser.add_argument("--codec", default="av1", choices=("av1", "h264", "jpeg"), help="recorded camera codec (default av1)")
     parser.add_argument("--duration", type=float, default=20.0, metavar="S", help="simulated seconds (default 20)")
     parser.add_argument("--repeats", type=int, default=1, help="sessions; each is one row (default 1)")
-    parser.add_argument("--render-in", default="process", help="process or loop (default process)")
+    parser.add_argument("--render-in", default="process", choices=("process", "loop"), help="(default process)")
     parser.add_argument("--no-record", action="store_true", help="without the recording")
     parser.add_argument("--no-console", action="store_true", help="without the operator console")
     parser.add_argument("--json", type=Path, default=None, help="write the results as JSON")
