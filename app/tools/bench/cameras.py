@@ -82,7 +82,7 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="python main.py bench cameras", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--cameras", default="head+tool", help="camera configuration (default head+tool)")
-    parser.add_argument("--codec", default="av1", choices=("av1", "h264", "jpeg"), help="recorded camera codec (default av1)")
+    parser.add_argument("--codec", default="av1", choices=("av1", "h264", "jpeg"), help="recorded codec (default av1)")
     parser.add_argument("--duration", type=float, default=20.0, metavar="S", help="simulated seconds (default 20)")
     parser.add_argument("--repeats", type=int, default=1, help="sessions; each is one row (default 1)")
     parser.add_argument("--render-in", default="process", choices=("process", "loop"), help="(default process)")
