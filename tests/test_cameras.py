@@ -128,7 +128,7 @@ def test_recording_has_layout_camera_frames_and_schema_paths(tmp_path) -> None:
     for chunk in reader.stream():
         names = {n for n in chunk.to_record_batch().schema.names if ":" in n}
         components.setdefault(chunk.entity_path, set()).update(names)
-        if "EncodedImage:blob" in names:
+        if "VideoStream:sample" in names:  # the default --camera-codec av1: one video sample per frame
             rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
     assert rows == {"/cameras/track/image": 11, "/cameras/tool/image": 11}  # history: every frame at 10 Hz
     for name in ("track", "tool"):
@@ -204,3 +204,19 @@ def test_egl_renders_where_its_plugin_loads() -> None:
         image = mirror.render(view)
     mirror.close()
     assert mirror.backend == "egl" and image.shape == (48, 64, 3) and image.std() > 10
+
+
+def test_auto_renderer_takes_egl_for_large_images_on_software_opengl() -> None:
+    from app.operator.cameras.mirror import SOFTWARE_EGL_MIN_PIXELS, Mirror
+
+    small = Mirror("auto", pixels=320 * 240)
+    try:
+        if "software OpenGL" not in small.note:
+            pytest.skip(f"no software-OpenGL EGL here (auto gave {small.backend}: {small.note or 'hardware OpenGL'})")
+        large = Mirror("auto", pixels=SOFTWARE_EGL_MIN_PIXELS)
+        try:
+            assert small.backend == "tiny" and large.backend == "egl"  # TinyRenderer's cost grows with the pixels
+        finally:
+            large.close()
+    finally:
+        small.close()

@@ -30,6 +30,7 @@ from app.recording.columns import ArmColumns, TelemetryBlock
 from app.recording.content import LAYOUT_PROPERTY, ContentTracker, ReviewContent
 from app.recording.series import StateSeries, legible, state_entity
 from app.recording.urdf_kinematics import JointKinematics
+from app.recording.video import VideoStreams
 from app.recording.world_shapes import shape_archetypes
 
 if TYPE_CHECKING:
@@ -216,6 +217,13 @@ class Recorder:
         self.rec.set_time("sim_time", duration=time_s)
         self.rec.log(path, rr.EncodedImage(contents=jpeg, media_type="image/jpeg"))
 
+    def video_frame(self, path: str, time_s: float, rgb: np.ndarray, codec: str = "av1") -> None:
+        """Encode one RGB camera frame (H, W, 3) uint8 into the ``VideoStream`` on ``path`` (``codec``: h264 or av1)
+        at its capture time ``time_s`` [s] (:mod:`app.recording.video`; each stream opens at its first frame)."""
+        if "videos" not in vars(self):
+            self.videos = VideoStreams(self.rec)
+        self.videos.frame(path, time_s, rgb, codec)
+
     def pinhole(self, path: str, width: int, height: int, focal_px: float) -> None:
         """Log a camera's intrinsics (static) on its image entity ``/cameras/<name>/image``; OpenGL axes
         (x right, y up, z back). The camera gets a view of its own in the layout."""
@@ -305,6 +313,7 @@ class Recorder:
         Rerun's footer)."""
         self._end_states()
         self.flush()
+        vars(self).get("videos", VideoStreams(self.rec)).close()  # the encoders' last frames
         if self.contents.framing is not None:
             self._send_layout(self.review_content(duration_s=self._last_s))
         try:  # a writer that died (a full disk) never finishes: the output guard has reported it already

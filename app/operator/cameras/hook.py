@@ -1,16 +1,19 @@
 """The camera hook: moves the mounts every tick, captures the selected cameras at ``rate_hz`` of simulated
-time, renders them off the loop (see :mod:`app.operator.cameras.render`), records JPEG images on ``sim_time`` with
-the camera frusta, and delivers frames to the operator after ``video_delay_s``.
+time, renders them off the loop (see :mod:`app.operator.cameras.render`), records them on ``sim_time`` with the
+camera frusta (``codec``: an AV1 or H.264 ``VideoStream`` per camera, :mod:`app.recording.video`, or one JPEG
+image per frame) and delivers JPEG frames to the operator after ``video_delay_s``.
 
 Headless sessions never wait for a frame except to bound the frames in flight (``max_in_flight``): the
 images are recorded at their capture time either way, so the recording does not depend on machine
 speed, and an image counts as shown at capture + delay. Interactive sessions never wait at all: a
-capture is dropped (and counted) while ``max_in_flight`` frames are still rendering, and a frame is
-shown once it has arrived *and* its delay has passed, so the measured video latency includes rendering.
+capture is dropped (and counted) while ``max_in_flight`` frames are still rendering, waits (``deferred``, at
+most ``LATE_DEFER_PERIODS`` of a capture period) while the loop is more than a tick behind the wall clock, and
+a frame is shown once it has arrived *and* its delay has passed, so the measured video latency includes rendering.
 """
 
 from __future__ import annotations
 
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,6 +30,9 @@ from app.robot.robot_model import Pose
 from app.session.context import SessionInfo, TickContext
 from app.session.hooks import SessionHook
 
+LATE_DEFER_PERIODS = 0.5  # a capture waits for the loop to catch up at most this share of a capture period
+CODECS = ("av1", "h264", "jpeg")  # recorded as a VideoStream per camera (h264, av1) or a JPEG image per frame
+
 
 @dataclass(frozen=True)
 class CameraSettings:
@@ -38,8 +44,11 @@ class CameraSettings:
         video_delay_s: extra delay [s] before a frame reaches the operator.
         renderer: auto (EGL where it loads, else TinyRenderer), egl or tiny.
         render_in: ``process`` (a render process) or ``loop`` (in the loop's process).
-        jpeg_quality: 1..100 (60: two cameras at the defaults record ~13 MB per minute).
+        jpeg_quality: 1..100 of the operator's frames and of JPEG recordings (60: two cameras at the defaults
+            record ~13 MB per minute as JPEG).
         max_in_flight: frames of one camera rendering at once before captures wait (headless) or drop.
+        codec: how frames are recorded, one of ``CODECS``: ``h264`` or ``av1`` (a video stream per camera) or
+            ``jpeg`` (an image per frame).
     """
 
     names: tuple[str, ...]
@@ -51,6 +60,7 @@ class CameraSettings:
     render_in: str = "process"
     jpeg_quality: int = 60
     max_in_flight: int = 2
+    codec: str = "av1"
 
     def __post_init__(self) -> None:
         if not (16 <= self.width <= 4096 and 16 <= self.height <= 4096):
@@ -62,6 +72,11 @@ class CameraSettings:
             raise ConfigError(f"--camera-renderer {self.renderer!r}: choose one of {', '.join(RENDERERS)}")
         if not 1 <= self.jpeg_quality <= 100:
             raise ConfigError(f"--camera-quality must lie in 1..100, got {self.jpeg_quality}")
+        if self.codec not in CODECS:
+            raise ConfigError(f"--camera-codec {self.codec!r}: choose one of {', '.join(CODECS)}")
+        if self.codec != "jpeg" and (self.width % 2 or self.height % 2):
+            raise ConfigError(f"--camera-size {self.width}x{self.height}: {self.codec} video needs an even width "
+                              "and height (e.g. 320x240); or record with --camera-codec jpeg")
 
 
 def rig_geometry(sim: Sim, home: Pose, target: np.ndarray | None) -> RigGeometry:
@@ -115,11 +130,16 @@ class CameraHook(SessionHook):
         self.backend = ""
         self._latency: list[float] = []
         self._render_s: list[float] = []
+        self._encode_s: list[float] = []  # [s] the loop's time per recorded video frame (handed to the encoder)
+        self.deferred = 0  # ticks a due capture waited because the loop was late (interactive)
+        self._loop_cpu_s, self._ticks = 0.0, 0  # the loop thread's CPU time [s] in after_tick, and its calls
+        self._wall_offset = np.inf  # [s] least wall-clock minus loop time seen (interactive lateness)
 
     def on_start(self, info: SessionInfo) -> None:
         s = self.settings
         self._sim, self._sink, self._dt_s = info.sim, info.sink, info.cfg.loop_dt_s
         self.headless = info.cfg.headless
+        self._video = s.codec != "jpeg" and info.cfg.record_path is not None  # the render returns RGB to encode
         self.geometry = rig_geometry(info.sim, info.home_pose, info.camera_target)
         self.mounts: dict[str, Mount] = {n: CAMERAS[n].mount(self.geometry) for n in s.names}
         self._steered = [m for m in self.mounts.values() if isinstance(m, AltAzMount)]
@@ -127,7 +147,8 @@ class CameraHook(SessionHook):
         groups = [(n,) for n in s.names] if s.render_in == "process" else [s.names]
         try:
             factory = self._factory or (lambda: make_renderer(s.render_in, s.renderer, s.jpeg_quality,
-                                                              interactive=not self.headless))
+                                                              interactive=not self.headless,
+                                                              pixels=s.width * s.height))
             self.channels = [_Channel(factory(), names) for names in groups]
             for channel in self.channels:
                 channel.renderer.launch()  # render processes start up in parallel
@@ -179,7 +200,7 @@ class CameraHook(SessionHook):
                     continue
                 self._receive([channel.renderer.wait()])
             views = tuple(self.views[n] for n in channel.names)
-            channel.renderer.submit(RenderRequest(channel.frame, time_s, poses, views))
+            channel.renderer.submit(RenderRequest(channel.frame, time_s, poses, views, raw=self._video))
             channel.frame += 1
         if self.headless:
             self._captured.append(time_s)
@@ -192,7 +213,13 @@ class CameraHook(SessionHook):
             self._render_s.append(frame.render_s)
             for name, jpeg in frame.images.items():
                 self.frames[name] += 1
-                self._sink.image(f"/cameras/{name}/image", frame.time_s, jpeg)
+                rgb = frame.rgb.get(name)
+                if rgb is None:
+                    self._sink.image(f"/cameras/{name}/image", frame.time_s, jpeg)
+                    continue
+                t0 = time.perf_counter()
+                self._sink.video_frame(f"/cameras/{name}/image", frame.time_s, rgb, self.settings.codec)
+                self._encode_s.append(time.perf_counter() - t0)
             self._arrived.append(frame)
 
     def _deliver(self, now_s: float) -> None:
@@ -211,16 +238,31 @@ class CameraHook(SessionHook):
             self._shown_s = self._captured.popleft()
             self._latency.append(delay)
 
+    def _late(self, time_s: float) -> bool:
+        """Interactive: True while the loop runs more than one tick behind the wall clock (measured from the
+        tick it was furthest ahead), so a capture can wait for a tick with time to spare."""
+        if self.headless:
+            return False
+        offset = time.perf_counter() - time_s
+        self._wall_offset = min(self._wall_offset, offset)
+        return offset - self._wall_offset > self._dt_s
+
     def after_tick(self, ctx: TickContext) -> None:
+        cpu0 = time.thread_time()
         self._steer(ctx.observation, ctx.dt_s)
         if ctx.time_s >= self._next_s - 1e-9:
-            self._move(ctx.observation, 0.0)  # the views are placed only when they are captured
-            self._capture(ctx.time_s)
+            if self._late(ctx.time_s) and ctx.time_s < self._next_s + LATE_DEFER_PERIODS / self.settings.rate_hz:
+                self.deferred += 1  # the loop is behind: capture on a later tick, when it has caught up
+            else:
+                self._move(ctx.observation, 0.0)  # the views are placed only when they are captured
+                self._capture(ctx.time_s)
         for channel in self.channels:
             self._receive(channel.renderer.poll())
         self._deliver(ctx.time_s)
         self._now_s = ctx.time_s
         ctx.sink.scalars(self.scalars())
+        self._loop_cpu_s += time.thread_time() - cpu0
+        self._ticks += 1
 
     def scalars(self) -> dict[str, np.ndarray]:
         """Video latency [s] and the steered mounts' pointing, per tick (``/telemetry/latency/video_s``, ...)."""
@@ -245,8 +287,11 @@ class CameraHook(SessionHook):
         return {"cameras": {
             "names": list(s.names), "width": s.width, "height": s.height, "rate_hz": s.rate_hz,
             "renderer": self.backend, "render_in": s.render_in, "frames": dict(self.frames),
-            "dropped": self.dropped, "render_cpu_s": float(np.sum(self._render_s)),
+            "dropped": self.dropped, "deferred": self.deferred, "render_cpu_s": float(np.sum(self._render_s)),
+            "loop_cpu_us_per_tick": 1e6 * self._loop_cpu_s / self._ticks if self._ticks else None,
             "render_ms_mean": 1e3 * float(np.mean(self._render_s)) if self._render_s else None,
+            "codec": s.codec,
+            "encode_ms_mean": 1e3 * float(np.mean(self._encode_s)) if self._encode_s else None,
             "video_delay_s": s.video_delay_s,
             "video_latency_s": {"mean": float(lat.mean()), "max": float(lat.max())} if lat.size else None}}
 

@@ -1,5 +1,6 @@
 """Render backends: a :class:`~app.operator.cameras.mirror.Mirror` in the loop's process (``loop``) or in a separate
-render process fed with link poses over a pipe (``process``). Both return JPEG images.
+render process fed with link poses over a pipe (``process``). Both return JPEG images (what the operator sees)
+and, when a request asks for them, the raw RGB frames (what the H.264 recording encodes).
 
 The render process keeps a camera frame (two 320x240 views, ~40 ms of CPU) off the control loop's core,
 so an interactive session keeps real time; it ignores SIGINT (the session ends it) and exits when the
@@ -18,8 +19,7 @@ import time
 import traceback
 from abc import ABC, abstractmethod
 from collections import deque
-from dataclasses import dataclass
-from multiprocessing.connection import Connection
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -28,6 +28,7 @@ import numpy as np
 from app.core.errors import ConfigError, HmmError
 from app.operator.cameras.mirror import Mirror, SceneDescription
 from app.operator.cameras.rig import CameraView
+from app.operator.cameras.wire import Wire
 
 START_TIMEOUT_S = 60.0  # [s] for the render process to import and build its client
 REPLY_TIMEOUT_S = 30.0  # [s] for one frame
@@ -40,22 +41,26 @@ class RenderError(HmmError):
 
 @dataclass(frozen=True)
 class RenderRequest:
-    """One camera frame: link poses (S, 7) [m, xyzw] of the scene at ``time_s`` [s] and the views to render."""
+    """One camera frame: link poses (S, 7) [m, xyzw] of the scene at ``time_s`` [s] and the views to render;
+    ``raw``: also return the RGB frames (for the video recording)."""
 
     frame: int
     time_s: float
     poses: np.ndarray
     views: tuple[CameraView, ...]
+    raw: bool = False
 
 
 @dataclass(frozen=True)
 class RenderedFrame:
-    """JPEG images by camera name for one request, and the CPU time [s] the rendering took."""
+    """JPEG images by camera name for one request, the CPU time [s] the rendering took and, when the request
+    asked for them, the RGB frames (H, W, 3) uint8 by camera name."""
 
     frame: int
     time_s: float
     images: dict[str, bytes]
     render_s: float
+    rgb: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def encode_jpeg(rgb: np.ndarray, quality: int) -> bytes:
@@ -70,8 +75,9 @@ def render_request(mirror: Mirror, req: RenderRequest, quality: int) -> Rendered
     """Place the mirror at the request's poses and render + encode every view."""
     t0 = time.process_time()
     mirror.place(req.poses)
-    images = {v.name: encode_jpeg(mirror.render(v), quality) for v in req.views}
-    return RenderedFrame(req.frame, req.time_s, images, time.process_time() - t0)
+    rgb = {v.name: mirror.render(v) for v in req.views}
+    images = {name: encode_jpeg(frame, quality) for name, frame in rgb.items()}
+    return RenderedFrame(req.frame, req.time_s, images, time.process_time() - t0, rgb if req.raw else {})
 
 
 class Renderer(ABC):
@@ -115,12 +121,12 @@ class Renderer(ABC):
 class LoopRenderer(Renderer):
     """Renders synchronously in the loop's process (deterministic, no pipe; costs the loop the render time)."""
 
-    def __init__(self, renderer: str = "auto", quality: int = 60) -> None:
-        self.renderer, self.quality = renderer, quality
+    def __init__(self, renderer: str = "auto", quality: int = 60, pixels: int = 0) -> None:
+        self.renderer, self.quality, self.pixels = renderer, quality, pixels
         self._done: deque[RenderedFrame] = deque()
 
     def start(self, scene: SceneDescription) -> None:
-        self.mirror = Mirror(self.renderer)
+        self.mirror = Mirror(self.renderer, self.pixels)
         self.backend = self.mirror.backend
         self.mirror.build(scene)
 
@@ -160,8 +166,9 @@ def _yield_to_the_loop(niceness: int) -> None:
         os.nice(niceness)
 
 
-def worker_main(fd: int, renderer: str, quality: int, niceness: int = 0) -> None:
-    """Render process main (``python -m app.operator.cameras.worker FD RENDERER QUALITY NICENESS``): build the mirror,
+def worker_main(fd: int, renderer: str, quality: int, niceness: int = 0, pixels: int = 0) -> None:
+    """Render process main (``python -m app.operator.cameras.worker FD RENDERER QUALITY NICENESS PIXELS``): build the
+    mirror (``pixels``: the image size for ``auto``'s choice),
     answer requests on the connection ``fd`` until "stop" or the session's end of the pipe closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group; the session stops us
     if niceness:  # interactive: the control loop wins the CPU; frames may come late, ticks may not
@@ -169,18 +176,18 @@ def worker_main(fd: int, renderer: str, quality: int, niceness: int = 0) -> None
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 1)  # the EGL plugin and PyBullet print banners on stdout; the pipe is our only output
     os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa llvmpipe: one render thread, leave a core to the loop
-    conn = Connection(fd)
+    conn = Wire(socket.socket(fileno=fd))
     try:
         stderr = os.dup(2)
         os.dup2(devnull, 2)  # the EGL plugin's device banner, while the client starts
         try:
-            mirror = Mirror(renderer)
+            mirror = Mirror(renderer, pixels)
         finally:
             os.dup2(stderr, 2)
         conn.send(("ready", mirror.backend))
         while True:
             try:
-                kind, payload = conn.recv()
+                kind, payload = conn.wait(None)
             except EOFError:
                 break
             if kind == "stop":
@@ -195,14 +202,15 @@ def worker_main(fd: int, renderer: str, quality: int, niceness: int = 0) -> None
 
 
 class ProcessRenderer(Renderer):
-    """Renders in a separate Python process (``python -m app.operator.cameras.worker``) over a socket pair.
+    """Renders in a separate Python process (``python -m app.operator.cameras.worker``) over a socket pair
+    (:class:`~app.operator.cameras.wire.Wire`: a frame is taken only once it has arrived whole).
 
     A plain subprocess, not multiprocessing: nothing of the loop's process (PyBullet, Rerun, the caller's
     main module) is forked or re-imported.
     """
 
-    def __init__(self, renderer: str = "auto", quality: int = 60, niceness: int = 0) -> None:
-        self.renderer, self.quality, self.niceness = renderer, quality, niceness
+    def __init__(self, renderer: str = "auto", quality: int = 60, niceness: int = 0, pixels: int = 0) -> None:
+        self.renderer, self.quality, self.niceness, self.pixels = renderer, quality, niceness, pixels
         self._pending = 0
         self._proc: subprocess.Popen | None = None
 
@@ -213,10 +221,10 @@ class ProcessRenderer(Renderer):
         root = Path(__file__).resolve().parents[3]
         env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")]))}
         argv = [sys.executable, "-m", "app.operator.cameras.worker", str(theirs.fileno()), self.renderer,
-                str(self.quality), str(self.niceness)]
+                str(self.quality), str(self.niceness), str(self.pixels)]
         self._proc = subprocess.Popen(argv, pass_fds=[theirs.fileno()], env=env, stdin=subprocess.DEVNULL, cwd=root)
         theirs.close()
-        self._conn = Connection(ours.detach())
+        self._conn = Wire(ours)
 
     def start(self, scene: SceneDescription) -> None:
         self.launch()
@@ -230,13 +238,17 @@ class ProcessRenderer(Renderer):
         self._conn.send(("scene", scene))
 
     def _recv(self, timeout_s: float) -> tuple[str, object]:
-        if not self._conn.poll(timeout_s):
-            raise RenderError(f"render process gave no answer within {timeout_s:g} s")
         try:
-            kind, payload = self._conn.recv()
+            kind, payload = self._conn.wait(timeout_s)  # type: ignore[misc]
+        except TimeoutError:
+            raise RenderError(f"render process gave no answer within {timeout_s:g} s") from None
         except EOFError:
             code = self._proc.wait(5.0) if self._proc is not None else None
             raise RenderError(f"render process exited (code {code}); see its error output above") from None
+        return self._check(kind, payload)
+
+    @staticmethod
+    def _check(kind: str, payload: object) -> tuple[str, object]:
         if kind == "error":
             raise RenderError(f"render process failed:\n{payload}")
         return kind, payload
@@ -246,9 +258,13 @@ class ProcessRenderer(Renderer):
         self._pending += 1
 
     def poll(self) -> list[RenderedFrame]:
-        out = []
-        while self._pending and self._conn.poll(0):
-            out.append(self.wait())
+        out: list[RenderedFrame] = []
+        if not self._pending:  # nothing asked for: no system call
+            return out
+        for kind, payload in self._conn.take():  # type: ignore[misc]
+            self._check(kind, payload)
+            self._pending -= 1
+            out.append(payload)  # type: ignore[arg-type]
         return out
 
     def wait(self) -> RenderedFrame:
@@ -280,8 +296,9 @@ class ProcessRenderer(Renderer):
 RENDER_IN: dict[str, type[Renderer]] = {"process": ProcessRenderer, "loop": LoopRenderer}
 
 
-def make_renderer(where: str, renderer: str, quality: int, interactive: bool = False) -> Renderer:
-    """A backend by name (``RENDER_IN``); ``renderer`` is auto/egl/tiny, ``quality`` the JPEG quality 1..100.
+def make_renderer(where: str, renderer: str, quality: int, interactive: bool = False, pixels: int = 0) -> Renderer:
+    """A backend by name (``RENDER_IN``); ``renderer`` is auto/egl/tiny, ``quality`` the JPEG quality 1..100,
+    ``pixels`` the cameras' width x height (``auto`` takes EGL for large images, :class:`Mirror`).
     For an interactive session a render process runs at idle priority (SCHED_IDLE) below the loop; headless,
     the loop waits for its frames, so it runs at the loop's priority."""
     if where not in RENDER_IN:
@@ -289,6 +306,6 @@ def make_renderer(where: str, renderer: str, quality: int, interactive: bool = F
     if not 1 <= quality <= 100:
         raise ConfigError(f"JPEG quality must lie in 1..100, got {quality}")
     if where == "process":
-        return ProcessRenderer(renderer, quality, INTERACTIVE_NICENESS if interactive else 0)
-    return RENDER_IN[where](renderer, quality)
+        return ProcessRenderer(renderer, quality, INTERACTIVE_NICENESS if interactive else 0, pixels)
+    return RENDER_IN[where](renderer, quality, pixels=pixels)
 
