@@ -95,6 +95,7 @@ class Recorder:
         self._writer_failed = False  # Rerun's file writer stopped (a full disk): no more syncing
         self._states = self.contents.states  # state-index entities, declared before the first tick
         self._state_now: dict[str, tuple[int, float]] = {}  # state entity -> (index, since [s])
+        self.videos: VideoStreams | None = None  # camera encoders, from the first video frame on
 
     def _log_arm(self) -> None:
         self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -220,7 +221,7 @@ class Recorder:
     def video_frame(self, path: str, time_s: float, rgb: np.ndarray, codec: str = "av1") -> None:
         """Encode one RGB camera frame (H, W, 3) uint8 into the ``VideoStream`` on ``path`` (``codec``: h264 or av1)
         at its capture time ``time_s`` [s] (:mod:`app.recording.video`; each stream opens at its first frame)."""
-        if "videos" not in vars(self):
+        if self.videos is None:
             self.videos = VideoStreams(self.rec)
         self.videos.frame(path, time_s, rgb, codec)
 
@@ -313,7 +314,8 @@ class Recorder:
         Rerun's footer)."""
         self._end_states()
         self.flush()
-        vars(self).get("videos", VideoStreams(self.rec)).close()  # the encoders' last frames
+        if self.videos is not None:
+            self.videos.close()  # the encoders' last frames
         if self.contents.framing is not None:
             self._send_layout(self.review_content(duration_s=self._last_s))
         try:  # a writer that died (a full disk) never finishes: the output guard has reported it already
