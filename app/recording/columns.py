@@ -110,6 +110,11 @@ class TelemetryBlock:
         return len(self._rows)
 
     @property
+    def start_s(self) -> float | None:
+        """Time [s] of the block's first row (None: empty)."""
+        return self._times_s[0] if self._times_s else None
+
+    @property
     def full(self) -> bool:
         return len(self._rows) >= self.capacity
 

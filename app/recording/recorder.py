@@ -3,9 +3,10 @@
 
 Per-tick values are kept in a block (:class:`~app.recording.columns.TelemetryBlock`): every series as a column
 of a few wide entities, the arm's joints and the moving world bodies' poses beside them. Once per
-``flush_interval_s`` of simulated time (0.08 s) the block goes out as one record batch and is handed to the file
-writer; the next tick waits for it (by then it is mostly written), so a SIGKILL loses under 0.1 s of data and
-the loop pays a few Rerun calls per block instead of several per tick. At the first tick the review layout of what the
+``flush_interval_s`` of simulated time (0.06 s) the block goes out as one record batch and is handed to the file
+writer; the loop waits for the writer only when the block's first row is almost 0.1 s old (by then it is mostly
+written), so a SIGKILL loses under 0.1 s of data and the loop pays a few Rerun calls per block instead of
+several per tick. At the first tick the review layout of what the
 recording holds is sent (:mod:`app.recording.blueprint`), framed on the arm, the world bodies and the cameras;
 at close the final one (every series, the session's length).
 """
@@ -39,6 +40,7 @@ __all__ = ["ARM_ENTITY", "JointKinematics", "Recorder", "default_blueprint"]
 
 ARM_ENTITY = "/arm/joint_transforms"  # /arm/joint_transforms/<joint>: one entity per joint
 SYNC_TIMEOUT_S = 0.05  # [s] wall time a periodic flush may wait for the file writer
+CRASH_WINDOW_S = 0.1  # [s] most simulated time a SIGKILL may lose
 CLOSE_TIMEOUT_S = 60.0  # [s] wall time the last flush may wait for the file writer
 SCALARS_DESCRIPTOR = rr.Scalars.descriptor_scalars()
 LEVELS = {"info": rr.TextLogLevel.INFO, "warn": rr.TextLogLevel.WARN, "error": rr.TextLogLevel.ERROR}
@@ -54,16 +56,17 @@ class Recorder:
         finger_joints: gripper joint names animated from the finger travel [m].
         flush_every: most ticks buffered before a batch is sent.
         flush_interval_s: most simulated time [s] buffered before a block is sent. A block is handed to the file
-            writer at once and waited for at the next tick, so a killed session loses at most an interval and a
-            tick: with the default, under 0.1 s.
+            writer at once and waited for only once its first row is ``CRASH_WINDOW_S`` old (0.1 s), so a killed
+            session loses under 0.1 s and the writer has a few ticks to finish (a waited flush costs ~0.6 ms
+            of thread hand-offs in Rerun, much more on a loaded machine).
         write_footer: end the file with Rerun's footer, an index of every chunk. Rerun keeps that index in
-            memory while recording (~3 KB per chunk, ~12 chunks per 0.08 s block: RSS grows ~25 MB per simulated
+            memory while recording (~3 KB per chunk, ~12 chunks per 0.06 s block: RSS grows ~35 MB per simulated
             minute), so sessions that compact their recording at the end (compaction writes the footer) leave it
             out.
     """
 
     def __init__(self, path: Path, urdf_path: Path, joint_names: list[str], finger_joints: list[str],
-                 flush_every: int = 20, application_id: str = "hmm_teleop", flush_interval_s: float = 0.08,
+                 flush_every: int = 20, application_id: str = "hmm_teleop", flush_interval_s: float = 0.06,
                  write_footer: bool = True) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
@@ -92,7 +95,7 @@ class Recorder:
         self._last_s = -np.inf  # [s] time of the last tick kept
         self._sent_s = -np.inf  # [s] time of the last tick sent and flushed to the file
         self._writer_failed = False  # Rerun's file writer stopped (a full disk): no more syncing
-        self._unsynced = False  # a block was handed to the file writer last tick and not waited for yet
+        self._unsynced_from: float | None = None  # [s] first row handed to the file writer and not waited for
         self._states = self.contents.states  # state-index entities, declared before the first tick
         self._state_now: dict[str, tuple[int, float]] = {}  # state entity -> (index, since [s])
         self.videos: VideoStreams | None = None  # camera encoders, from the first video frame on
@@ -108,9 +111,10 @@ class Recorder:
         With :meth:`set_rate` only one tick in ``record_every`` is kept.
         """
         self._ticks_seen += 1
-        if self._unsynced:  # the block sent last tick reaches the file: a SIGKILL loses at most a block and a tick
-            self._sync(SYNC_TIMEOUT_S)
-            self._unsynced = False
+        since = self._unsynced_from  # the first row not known to be in the file
+        if since is not None and time_s - since >= CRASH_WINDOW_S - (time_s - self._last_s) - 1e-9:
+            self._sync(SYNC_TIMEOUT_S)  # the block sent a few ticks ago reaches the file (mostly it has by now)
+            self._unsynced_from = None
         for key in self._states.keys() & values.keys():  # every tick, thinned or not: changes are rare
             self._state_change(key, time_s, int(values[key][0]))
         if (self._ticks_seen - 1) % self.record_every:
@@ -125,9 +129,10 @@ class Recorder:
         self._last_s = time_s
         if self._block.full or time_s - self._sent_s >= self.flush_interval_s - 1e-9:
             self._sent_s = time_s
+            if self._unsynced_from is None:
+                self._unsynced_from = self._block.start_s
             self.flush()
-            self._sync(0.0)  # to the file writer now; the next tick waits for it (by then it is mostly written)
-            self._unsynced = True
+            self._sync(0.0)  # to the file writer now; waited for only when the crash window requires it
 
     def _sync(self, timeout_s: float) -> None:
         """Flush what was sent to the file, waiting at most ``timeout_s`` [s] of wall time."""
