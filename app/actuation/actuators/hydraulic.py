@@ -4,8 +4,8 @@ Per physics step (``before_step``): a control sample when one is due (every ``1 
 encoder readings -> angle and speed estimate (and, for controllers with ``uses_observer``, the port pressure
 transducers -> the joint observer) -> RNEA load (pinocchio) -> controller -> the speed cap -> valve signals
 -> spools through the valve lag and amplifier ramp; then, every step, the shared pump's supply node, the
-hydraulic model at the PyBullet joint speeds and the actuator efforts applied as joint torques
-(``Sim.set_full_torques``; the default motors are off).
+hydraulic model at the PyBullet joint speeds and the actuator efforts applied as joint torques (one
+``getJointStates`` and one ``setJointMotorControlArray`` per step, in plain floats; the default motors are off).
 
 Two rules hold for every controller (app/actuation/hydraulics/supply.py and controllers/base.py): the speed
 demands go through flow sharing, one factor for all joints when the valves would need more than the pump
@@ -99,6 +99,12 @@ class HydraulicActuators(Actuator):
         self._from_k = self._to_k.T.copy()
         self._speeds_from_k = (self._from_k > 0).astype(float)  # imposed speeds: every finger at the gripper's
         self._chain = sim.chain_in_full
+        # the per-step path works on plain floats (see before_step): the same maps as index lists
+        self._chain_list = sim.chain_in_full.tolist()
+        self._finger_list = sim.fingers_in_full.tolist() if grip else []
+        self._finger_weight = 1.0 / len(self._finger_list) if grip else 0.0
+        self._actuator_of = [(int(np.flatnonzero(self._from_k[j])[0]), float(self._from_k[j].max()))
+                             for j in range(len(sim.full_ids))]  # full-model joint -> (actuator, force share)
         self._finger_mean = self._to_k[n] if grip else np.zeros(len(sim.full_ids))  # (nq,) weights
         self._damping = self.drives.damping[:n]
         self.grip_speed = float(cfg["gripper"].get("speed_mps", 0.1)) if grip else 0.0
@@ -151,7 +157,7 @@ class HydraulicActuators(Actuator):
         self._next_check = sim.time_s
         self._over_time = np.zeros(k)
         self._over_latched = np.zeros(k, dtype=bool)
-        self.torque = np.zeros(k)
+        self._torque = [0.0] * k
         self._cmd = JointCommand(qd=np.zeros(n))
         self._zeros = np.zeros(n)
         self._speed_k = np.zeros(k)  # joint speed demands (k,) handed to the plant inversion
@@ -163,20 +169,36 @@ class HydraulicActuators(Actuator):
         self._cmd = cmd
 
     def before_step(self, sim: Sim) -> None:
-        q_full, qd_full = sim.full_state()
+        # one joint-state read per step, in plain floats: the fixed cost of numpy calls on nine joints is most of
+        # this step's work, so the maps between joints and actuators are index lists, not matrix products
+        states = sim.client.getJointStates(sim.arm_id, sim.full_ids)
         if sim.time_s >= self._next_sample - 1e-9:
-            self._sample(q_full, sim.time_s)
+            self._sample(np.array([s[0] for s in states]), sim.time_s)
             self._next_sample += self.sample_dt
         drives = self.drives
-        qd = self._to_k @ qd_full
-        out = drives.step(self._to_k @ q_full if drives.transmission.linked.size else qd, qd, sim.dt_s)
+        speeds = [s[1] for s in states]
+        qd = [speeds[j] for j in self._chain_list]
+        if self._finger_list:
+            w = self._finger_weight
+            mean = 0.0
+            for j in self._finger_list:
+                mean += w * speeds[j]
+            qd.append(mean)
+        q_k = self._to_k @ np.array([s[0] for s in states]) if drives.transmission.linked.size else None
+        out = drives.advance(q_k, qd, sim.dt_s)
         if drives.kinematic:
             sim.client.setJointMotorControlArray(sim.arm_id, sim.full_ids, pybullet.VELOCITY_CONTROL,
-                                                 targetVelocities=(self._speeds_from_k @ out).tolist(),
+                                                 targetVelocities=[out[i] for i, _ in self._actuator_of],
                                                  forces=[SPEED_MOTOR_EFFORT] * len(sim.full_ids))
         else:
-            self.torque = out
-            sim.set_full_torques(self._from_k @ out)
+            self._torque = out
+            sim.client.setJointMotorControlArray(sim.arm_id, sim.full_ids, pybullet.TORQUE_CONTROL,
+                                                 forces=[out[i] * share for i, share in self._actuator_of])
+
+    @property
+    def torque(self) -> np.ndarray:
+        """Actuator efforts (k,) [N m, N] of the last step (zeros before the first, and with the simple model)."""
+        return np.array(self._torque)
 
     def _sample(self, q_full: np.ndarray, time_s: float) -> None:
         """One control sample from the true joint angles (full-model order), which only the sensors see."""
@@ -320,14 +342,14 @@ class HydraulicActuators(Actuator):
         joints/torque (n,) [N m]; hydraulics/gripper_force (1,) [N] (with fingers); joints/load_rnea (n,) [N m];
         encoders (n,) [ticks]; with the observer: joints/qd_estimate (n,) [rad/s] and
         hydraulics/pressure_measured (k,) [Pa] (the transducers' P_L)."""
-        model, n, supply = self.drives.model, self.n, self.drives.supply
+        model, n, supply, torque = self.drives.model, self.n, self.drives.supply, self.torque
         out = {"valves": self.valves(), "hydraulics/pressure": model.pressure.copy(),
                "hydraulics/supply": np.array([supply.pressure, supply.pump_flow, supply.demand, self.share_scale]),
-               "hydraulics/flow": model.flow.copy(), "joints/torque": self.torque[:n].copy(),
+               "hydraulics/flow": model.flow.copy(), "joints/torque": torque[:n],
                "joints/load_rnea": np.asarray(self.load, dtype=float).copy(),
                "encoders": self.reader.ticks.astype(float)}
         if self.k > n:
-            out["hydraulics/gripper_force"] = self.torque[n:].copy()
+            out["hydraulics/gripper_force"] = torque[n:]
         if self.observer is not None:
             out["joints/qd_estimate"] = self.observer.qd.copy()
             out["hydraulics/pressure_measured"] = self.pressure_meas.copy()

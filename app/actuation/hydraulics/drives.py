@@ -61,6 +61,7 @@ class Drives:
         self._ramped = bool(np.any(ramp > 0))
         self.spool = np.zeros(len(specs))  # present spool positions (k,), normalised
         self._damped = bool(np.any(self.damping))
+        self._damping = self.damping.tolist()
         self.ratio = self.transmission.ratios(np.zeros(len(specs)))
         self._lag_dt = -1.0
         self._lag = np.ones(len(specs))
@@ -102,17 +103,27 @@ class Drives:
 
         For a kinematic model the result is the imposed joint speed (k,) instead (see ``kinematic``).
         """
+        return np.array(self.advance(q, np.asarray(qd, dtype=float).tolist(), dt_s))
+
+    def advance(self, q: np.ndarray | None, qd: list[float], dt_s: float) -> list[float]:
+        """``step`` on plain floats (the arm's per-physics-step path): joint speeds ``qd`` (k,) -> joint efforts
+        (k,) (or imposed speeds); the joint coordinates ``q`` (k,) are read only by cylinder linkages (else None
+        will do)."""
+        model, supply = self.model, self.supply
         if self.transmission.linked.size:
-            self.ratio = self.transmission.ratios(q)
-        if self.supply is not None:
-            if self.model.supply_dependent:
-                self.model.set_supply(self.supply.step(self.model.spool, self.model.pressure, dt_s))
+            self.ratio = self.transmission.ratios(np.asarray(q, dtype=float))
+        ratio = self.ratio.tolist()
+        if supply is not None:
+            if model.supply_dependent:
+                model.set_supply(supply.step(model.spool.tolist(), model.pressure.tolist(), dt_s))
             else:  # the model's flows do not depend on P_s: the pump only reports their demand
-                self.supply.demand = float(np.abs(self.model.flow).sum())
-        if self.model.kinematic:
-            return self.model.imposed_speed() / self.ratio
-        effort = self.ratio * self.model.step(self.ratio * qd, dt_s)
-        return effort - self.damping * qd if self._damped else effort
+                supply.demand = float(np.abs(model.flow).sum())
+        if model.kinematic:
+            return (model.imposed_speed() / self.ratio).tolist()
+        forces = model.advance([j * v for j, v in zip(ratio, qd, strict=True)], dt_s)
+        if self._damped:
+            return [j * f - b * v for j, f, b, v in zip(ratio, forces, self._damping, qd, strict=True)]
+        return [j * f for j, f in zip(ratio, forces, strict=True)]
 
     @property
     def kinematic(self) -> bool:

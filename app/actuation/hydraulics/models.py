@@ -3,8 +3,10 @@
 Every model maps the normalised spool x_v / x_v,max in [-1, 1] (k,) and the actuator speed (k,)
 [m/s or rad/s] to the actuator force (k,) [N or N m]; the mechanics (PyBullet or a test rig) integrate
 motion. Call order per step is semi-implicit: advance the mechanics with the last force, then call
-``step`` with the *new* speed. "Actuator" coordinates are piston stroke [m] or motor angle [rad];
-"area" is the piston area [m^2] or the motor displacement [m^3/rad].
+``step`` with the *new* speed. ``advance`` is the same step on plain Python floats: on the arm's eight
+valves, float arithmetic element by element costs a fraction of the numpy calls' fixed overhead (the
+arm's per-step path). "Actuator" coordinates are piston stroke [m] or motor angle [rad]; "area" is the
+piston area [m^2] or the motor displacement [m^3/rad].
 
 - simple (A.1): flow proportional to spool, pressure constant: the actuator speed is imposed
   (``kinematic``), whatever the load.
@@ -104,9 +106,13 @@ class HydraulicModel(ABC):
         """Load flow Q_L [m^3/s] (k,) through the valves."""
         return self.c.flow_gain * self.spool
 
-    @abstractmethod
     def step(self, speed: np.ndarray, dt_s: float) -> np.ndarray:
         """Advance by ``dt_s`` [s] at the new actuator speeds (k,); return the actuator forces (k,)."""
+        return np.array(self.advance(np.asarray(speed, dtype=float).tolist(), dt_s))
+
+    @abstractmethod
+    def advance(self, speed: list[float], dt_s: float) -> list[float]:
+        """``step`` on plain floats: actuator speeds (k,) -> actuator forces (k,); ``pressure`` stays an array."""
 
     @abstractmethod
     def spool_for(self, speed: np.ndarray, load_pressure: np.ndarray) -> np.ndarray:
@@ -127,8 +133,8 @@ class SimpleModel(HydraulicModel):
         self.spool = spool
         self.pressure = self.c.supply * np.sign(spool)
 
-    def step(self, speed: np.ndarray, dt_s: float) -> np.ndarray:
-        return self.c.area * self.pressure
+    def advance(self, speed: list[float], dt_s: float) -> list[float]:
+        return (self.c.area * self.pressure).tolist()
 
     def imposed_speed(self) -> np.ndarray:
         return self.c.flow_gain * self.spool / self.c.area
@@ -147,14 +153,14 @@ class PressureModel(HydraulicModel):
         self.pressure = self.c.supply * spool
         self._force = self.c.area * self.pressure
 
-    def step(self, speed: np.ndarray, dt_s: float) -> np.ndarray:
+    def advance(self, speed: list[float], dt_s: float) -> list[float]:
         self._speed = speed
-        return self._force
+        return self._force.tolist()
 
     @property
     def flow(self) -> np.ndarray:
         """The flow the actuator displaces, A v [m^3/s] (k,) (the model has no valve flow)."""
-        return self.c.area * getattr(self, "_speed", np.zeros_like(self.spool))
+        return self.c.area * np.asarray(getattr(self, "_speed", np.zeros_like(self.spool)), dtype=float)
 
     def spool_for(self, speed: np.ndarray, load_pressure: np.ndarray) -> np.ndarray:
         return load_pressure / self.c.supply  # the model has no speed relation: it can only balance the load
@@ -173,40 +179,50 @@ class FullModel(HydraulicModel):
     def __init__(self, arrays: ActuatorArrays) -> None:
         super().__init__(arrays)
         self._inv_supply = 1.0 / arrays.supply
-        self._relief_low = -arrays.relief
-        self._root = np.ones(arrays.area.shape)
+        self._relief = list(zip((-arrays.relief).tolist(), arrays.relief.tolist(), strict=True))  # (low, high)
+        self._area = arrays.area.tolist()
+        self._root = [1.0] * arrays.area.size
         self._constants(1e-3)
 
     def _constants(self, dt_s: float) -> None:
         """Per-step gains for step ``dt_s`` [s] (recomputed only when the step changes)."""
         c = self.c
-        self._area_dt = dt_s * c.stiffness * c.area  # [Pa per m/s] or [Pa per rad/s]
+        self._area_dt = (dt_s * c.stiffness * c.area).tolist()  # [Pa per m/s] or [Pa per rad/s]
         self._valve_dt = dt_s * c.stiffness * c.flow_gain  # [Pa] per step at full spool, no load
-        self._leak_p = dt_s * c.stiffness * c.leakage  # [-]
-        self._leak_dt = 1.0 + self._leak_p  # [-]
+        leak_p = dt_s * c.stiffness * c.leakage  # [-]
+        self._leak = list(zip(leak_p.tolist(), (1.0 + leak_p).tolist(), strict=True))  # (C_t term, 1 + C_t term) [-]
         self._dt_s = dt_s
         self.set_spool(self.spool)
 
     def set_spool(self, spool: np.ndarray) -> None:
         self.spool = spool
-        self._side = np.sign(spool) * self._inv_supply  # which metering edge opens, per Pa of P_L
-        self._flow_dt = self._valve_dt * spool  # [Pa] per step at no load
-        self._slope_dt = 0.5 * np.abs(self._flow_dt) * self._inv_supply  # [-], times the root factor
+        side = np.sign(spool) * self._inv_supply  # which metering edge opens, per Pa of P_L
+        flow_dt = self._valve_dt * spool  # [Pa] per step at no load
+        slope_dt = 0.5 * np.abs(flow_dt) * self._inv_supply  # [-], times the root factor
+        # one tuple of step constants per actuator, rebuilt when the valves move (each control sample)
+        self._edges = list(zip(side.tolist(), flow_dt.tolist(), slope_dt.tolist(), self._area_dt, self._leak,
+                               self._relief, strict=True))
 
-    def step(self, speed: np.ndarray, dt_s: float) -> np.ndarray:
+    def advance(self, speed: list[float], dt_s: float) -> list[float]:
         if dt_s != self._dt_s:
             self._constants(dt_s)
-        p = self.pressure
-        root, scale = smooth_sqrt(self.supply_frac - self._side * p)
-        change = self._flow_dt * root - self._area_dt * speed - self._leak_p * p
-        p = p + change / (self._slope_dt * scale + self._leak_dt)
-        self.pressure = np.minimum(np.maximum(p, self._relief_low), self.c.relief)
-        self._root = root
-        return self.c.area * self.pressure
+        frac, smoothing = self.supply_frac, SQRT_SMOOTHING**2
+        pressures, roots = [], []
+        for (side, flow_dt, slope_dt, area_dt, (leak_p, leak_dt), (low, high)), p, v in zip(
+                self._edges, self.pressure.tolist(), speed, strict=True):
+            u = frac - side * p
+            scale = (u * u + smoothing) ** -0.25  # smooth_sqrt, element by element
+            root = u * scale
+            p = p + (flow_dt * root - area_dt * v - leak_p * p) / (slope_dt * scale + leak_dt)
+            pressures.append(low if p < low else high if p > high else p)
+            roots.append(root)
+        self.pressure = np.array(pressures)
+        self._root = roots
+        return [a * p for a, p in zip(self._area, pressures, strict=True)]
 
     @property
     def flow(self) -> np.ndarray:
-        return self.c.flow_gain * self.spool * self._root
+        return self.c.flow_gain * self.spool * np.array(self._root)
 
     def spool_for(self, speed: np.ndarray, load_pressure: np.ndarray) -> np.ndarray:
         c = self.c

@@ -82,6 +82,7 @@ class Supply:
 
     def __init__(self, spec: SupplySpec, flow_gain: np.ndarray) -> None:
         self.spec, self.flow_gain = spec, np.asarray(flow_gain, dtype=float)
+        self._flow_gain = self.flow_gain.tolist()
         self.pressure = spec.pressure_pa  # P_s [Pa]
         self.demand = 0.0  # sum of the valves' supply flows [m^3/s]
         self.pump_flow = 0.0  # delivered [m^3/s]
@@ -98,21 +99,27 @@ class Supply:
             c += gas / (POLYTROPIC * p)
         return c
 
-    def _demand(self, p: float, spool: np.ndarray, load: np.ndarray,
+    def _demand(self, p: float, spool: list[float], load: list[float],
                 slope: bool = True) -> tuple[float, float]:
         """Sum of |Q_L| [m^3/s] at supply pressure p [Pa] and its derivative d/dp (0.0 when ``slope`` is
-        False: the common step at the setting needs only the sum)."""
-        drop = np.maximum(p - np.sign(spool) * load, 0.0) / self.spec.pressure_pa
-        root = np.sqrt(drop)
-        flow = self.flow_gain * np.abs(spool)
-        if not slope:
-            return float(flow @ root), 0.0
-        d_dp = 0.5 * flow / (np.maximum(root, 1e-3) * self.spec.pressure_pa)
-        return float(flow @ root), float(d_dp.sum())
+        False: the common step at the setting needs only the sum). Plain floats: eight valves cost less
+        element by element than as numpy calls."""
+        nominal = self.spec.pressure_pa
+        total = d_dp = 0.0
+        for gain, x, load_pa in zip(self._flow_gain, spool, load, strict=True):
+            if x == 0.0:  # a closed valve passes no flow, and adds nothing to the slope
+                continue
+            drop = p - load_pa if x > 0.0 else p + load_pa  # the metering edge: P_s - sign(x_v) P_L
+            root = math.sqrt((drop if drop > 0.0 else 0.0) / nominal)
+            flow = gain * abs(x)
+            total += flow * root
+            if slope:
+                d_dp += 0.5 * flow / ((root if root > 1e-3 else 1e-3) * nominal)
+        return total, d_dp
 
-    def step(self, spool: np.ndarray, load_pa: np.ndarray, dt_s: float) -> float:
-        """Advance by ``dt_s`` [s] with the valves at ``spool`` (k,) against load pressures ``load_pa`` (k,);
-        returns the new supply pressure [Pa]."""
+    def step(self, spool: list[float], load_pa: list[float], dt_s: float) -> float:
+        """Advance by ``dt_s`` [s] with the valves at ``spool`` (k,) against load pressures ``load_pa`` (k,) [Pa]
+        (sequences of floats); returns the new supply pressure [Pa]."""
         spec, p0 = self.spec, self.pressure
         if p0 >= spec.pressure_pa:  # at the setting: stays there unless the valves want more than the pump gives
             self.demand = self._demand(p0, spool, load_pa, slope=False)[0]
