@@ -131,6 +131,10 @@ class HydraulicActuators(Actuator):
             self.observer = JointObserver(self.drives.arrays, self.drives.damping, robot.model, self.sample_dt,
                                           angle_var, pressure.load_pressure_variance, float(obs["torque_noise"]),
                                           float(obs["flow_noise"]), int(obs["substeps"]))
+        arrays = self.drives.arrays  # the oil-column constants of the chain joints (see _plant_terms)
+        self._stiffness, self._flow_gain = arrays.stiffness[:n].copy(), arrays.flow_gain[:n].copy()
+        self._capacitance = np.zeros(n) + (0.0 if self.drives.kinematic else 1.0 / arrays.stiffness[:n])
+        self._spool_tau = self.drives.spool_tau[:n].copy()
         over = cfg["overload"]
         self._over_ratio, self._over_hold = float(over["pressure_ratio"]), float(over["hold_s"])
         self._pin_data = robot.model.createData()
@@ -163,6 +167,10 @@ class HydraulicActuators(Actuator):
         self._speed_k = np.zeros(k)  # joint speed demands (k,) handed to the plant inversion
         self._load_k = np.zeros(k)  # RNEA load efforts (k,), 0 for the gripper
         self._q_k = np.zeros(k)  # measured joint coordinates (k,): encoders, then the gripper travel
+        self._flows = np.zeros(k)  # the speed command's valve flows (k,) [m^3/s], for flow sharing
+        cap = np.zeros((2, k))  # the speed caps' two directions (2, k) [rad/s], 0 for the gripper (see _cap)
+        cap[0, :n], cap[1, :n] = self.speed_cap, -self.speed_cap
+        self._cap_speeds = cap
 
     # -- loop interface ---------------------------------------------------------------------------------------
     def command(self, cmd: JointCommand) -> None:
@@ -221,7 +229,10 @@ class HydraulicActuators(Actuator):
             if over > 1.0:  # keep the direction, stay inside the derated speed limits
                 qd_ref = qd_ref / over
             grip_flow = abs(cmd.gripper * self.grip_speed * drives.arrays.area[n]) if self.k > n else 0.0
-            scale = share(np.append(ratio[:n] * drives.arrays.area[:n] * qd_ref, grip_flow), self.share_flow)
+            flows = self._flows
+            np.multiply(ratio[:n] * drives.arrays.area[:n], qd_ref, out=flows[:n])
+            flows[n:] = grip_flow
+            scale = share(flows, self.share_flow)
             if scale < 1.0:  # flow sharing: every joint slows by the same factor, the tool keeps its direction
                 qd_ref = qd_ref * scale
             q_ref = self.q_ref
@@ -280,18 +291,15 @@ class HydraulicActuators(Actuator):
         n, arrays, obs = self.n, self.drives.arrays, self.observer
         inv_inertia = obs.inv_inertia
         joint_area = np.abs(self.drives.ratio[:n]) * arrays.area[:n]
-        capacitance = 0.0 if self.drives.kinematic else 1.0 / arrays.stiffness[:n]
-        oil = np.sqrt(joint_area**2 * inv_inertia * arrays.stiffness[:n])
-        return PlantTerms(oil, self._damping * inv_inertia, np.zeros(n) + capacitance, arrays.flow_gain[:n],
-                          model_pressure, self.drives.spool_tau[:n])
+        oil = np.sqrt(joint_area**2 * inv_inertia * self._stiffness)
+        return PlantTerms(oil, self._damping * inv_inertia, self._capacitance, self._flow_gain, model_pressure,
+                          self._spool_tau)
 
     def _cap(self, spool: np.ndarray, ratio: np.ndarray, load_pressure: np.ndarray) -> np.ndarray:
         """Spools (n,) limited to those that give at most the derated URDF speed at the present load."""
-        n, model = self.n, self.drives.model
-        cap = np.zeros(self.k)
-        cap[:n] = self.speed_cap
-        high = model.spool_for(ratio * cap, load_pressure)[:n]
-        low = model.spool_for(-ratio * cap, load_pressure)[:n]
+        n = self.n
+        both = self.drives.model.spool_for(ratio * self._cap_speeds, load_pressure)  # (2, k), or (k,) if the
+        high, low = np.broadcast_to(both, (2, self.k))[:, :n]  # model's spool does not follow the speed
         return np.minimum(np.maximum(spool, np.minimum(low, high)), np.maximum(low, high))
 
     def _flow_sharing(self, scale: float, time_s: float) -> None:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from app.actuation.hydraulics.models import ActuatorArrays, smooth_sqrt
+from app.actuation.hydraulics.models import SQRT_SMOOTHING, ActuatorArrays, smooth_sqrt
 
 TAYLOR_SQUARINGS = 3  # the transition matrix is exp(A dt) by a 4th-order Taylor series on dt / 2^3, squared back
 
@@ -53,15 +53,23 @@ class JointObserver:
         self.torque_noise, self.flow_noise = float(torque_noise), float(flow_noise)
         self.r_angle = np.broadcast_to(np.asarray(angle_variance, dtype=float), (n,)).copy()
         self.r_pressure = float(pressure_variance) / self.supply**2  # in (P_L / P_s)^2
-        self.h = np.zeros((n, 2, 3))
-        self.h[:, 0, 0] = self.h[:, 1, 2] = 1.0
         # constants of the hot path (the same values, in the same order of operations, as written out)
         self._p_low, self._p_high = -self.relief / self.supply, self.relief / self.supply
         self._leak_supply = self.leakage * self.supply
         self._eye = np.eye(3)
-        self._a = np.zeros((n, 3, 3))  # the linearisation's scratch; its constant entries are set once
-        self._a[:, 0, 1] = 1.0
-        self._noise = np.zeros((n, 3, 3))
+        self._taylor_dt = dt_s / 2**TAYLOR_SQUARINGS  # [s] the series' step
+        self._step = np.zeros((n, 3, 3))  # A dt / 2^3, the linearisation's scratch; constant entries set once
+        self._step[:, 0, 1] = self._taylor_dt
+        self._step_friction = -self.damping * self._taylor_dt  # [-] per (M^-1)_ii
+        self._step_leak = -self.stiffness * self.leakage * self._taylor_dt  # [-]
+        self._step_valve = self.stiffness / self.supply * self._taylor_dt  # [1 / (m^3/s)] per valve slope
+        self._noise = np.zeros((n, 3, 3))  # process noise Q, diagonal; the pressure entry is constant
+        self._noise[:, 2, 2] = (self.flow_noise * self.flow_gain * self.stiffness / self.supply * self.dt) ** 2
+        self._accel_noise = self.torque_noise * self.supply  # [N m] per unit joint area and (M^-1)_ii
+        # per joint, the plain-float constants of the mean's substeps (see update)
+        self._substep = list(zip(self.flow_gain.tolist(), self.area.tolist(), self._leak_supply.tolist(),
+                                 self.supply.tolist(), self._p_low.tolist(), self._p_high.tolist(), strict=True))
+        self._damping_list = self.damping.tolist()
         self.reset(np.zeros(n), np.zeros(n))
 
     def reset(self, q: np.ndarray, pressure: np.ndarray) -> None:
@@ -88,66 +96,82 @@ class JointObserver:
     def update(self, q_meas: np.ndarray, p_meas: np.ndarray, spool: np.ndarray, ratio: np.ndarray,
                supply_pa: np.ndarray) -> None:
         """Advance one control period with the spools (n,) held over it, then correct with the readings:
-        encoder angles [rad] (n,) and transducer P_L [Pa] (n,); ``ratio`` (n,) couples actuator and joint."""
-        h = self.dt / self.substeps
+        encoder angles [rad] (n,) and transducer P_L [Pa] (n,); ``ratio`` (n,) couples actuator and joint.
+
+        The mean's substeps run on plain floats (seven joints: element by element is cheaper than numpy's
+        per-call cost), with pinocchio's ABA for the coupled accelerations; the covariance as batched 3x3s."""
+        n, h = self.n, self.dt / self.substeps
         joint_area = ratio * self.area  # [m^3/rad]
-        frac = supply_pa[:self.n] / self.supply
-        q, qd, p = self.q, self.qd, self.p
-        model, data, supply, damping = self.model, self.data, self.supply, self.damping
-        capacity = joint_area * supply  # [N m] per unit P_L / P_s
-        h_stiffness = h * self.stiffness
-        side = np.sign(spool)
-        valve = self.flow_gain * spool
+        frac = supply_pa[:n] / self.supply
+        model, data, damping, smoothing = self.model, self.data, self._damping_list, SQRT_SMOOTHING**2
+        ratios, spools, fracs = ratio.tolist(), spool.tolist(), frac.tolist()
+        joints = []  # per joint: capacity [N m], valve flow [m^3/s], side, joint area, h 4 beta / V_t, the rest
+        for (gain, area, leak_supply, supply, low, high), j, x, fr, stiffness in zip(
+                self._substep, ratios, spools, fracs, self.stiffness.tolist(), strict=True):
+            side = 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0
+            joints.append((j * area * supply, gain * x, side, j * area, h * stiffness, fr, leak_supply, supply,
+                           low, high))
+        q, qd, p = self.q.tolist(), self.qd.tolist(), self.p.tolist()
         for _ in range(self.substeps):
-            tau = capacity * p - damping * qd
-            qd = qd + h * pin.aba(model, data, q, qd, tau)
-            q = q + h * qd
-            root, _ = smooth_sqrt(frac - side * p)
-            p = p + h_stiffness * (valve * root - joint_area * qd - self._leak_supply * p) / supply
-            p = np.minimum(np.maximum(p, self._p_low), self._p_high)
-        self.cov = self._propagate(q, spool, p, frac, joint_area)
-        self.q, self.qd, self.p = q, qd, p
+            tau = [c[0] * pj - b * v for c, b, pj, v in zip(joints, damping, p, qd, strict=True)]
+            accel = pin.aba(model, data, np.array(q), np.array(qd), np.array(tau)).tolist()
+            q_new, qd_new, p_new = [], [], []
+            for (_, valve, side, area, h_stiffness, fr, leak_supply, supply, low, high), qj, vj, pj, aj in zip(
+                    joints, q, qd, p, accel, strict=True):
+                vj = vj + h * aj
+                q_new.append(qj + h * vj)
+                u = fr - side * pj
+                root = u * (u * u + smoothing) ** -0.25  # smooth_sqrt, element by element
+                pj = pj + h_stiffness * (valve * root - area * vj - leak_supply * pj) / supply
+                p_new.append(low if pj < low else high if pj > high else pj)
+                qd_new.append(vj)
+            q, qd, p = q_new, qd_new, p_new
+        q_arr, p_arr = np.array(q), np.array(p)
+        self.cov = self._propagate(q_arr, spool, p_arr, frac, joint_area)
+        self.q, self.qd, self.p = q_arr, np.array(qd), p_arr
         self._correct(q_meas, p_meas / self.supply)
 
     def _propagate(self, q: np.ndarray, spool: np.ndarray, p: np.ndarray, frac: np.ndarray,
                    joint_area: np.ndarray) -> np.ndarray:
-        dt = self.dt
+        """P <- F P F^T + Q with F = exp(A dt) (4th-order Taylor on dt / 2^3, squared back), A the per-joint
+        linearisation [[0, 1, 0], [0, -b/J, j A P_s/J], [0, -4 beta j A/(V_t P_s), 4 beta (dQ/dp - C_t P_s)/(V_t P_s)]]
+        (J = 1/(M^-1)_ii): built straight into A dt / 2^3, whose constant entries are set at construction."""
         pin.computeMinverse(self.model, self.data, q)
-        inv_inertia = self.inv_inertia = np.diag(self.data.Minv).copy()  # (M^-1)_ii (its diagonal is filled)
+        inv_inertia = self.inv_inertia = self.data.Minv.diagonal().copy()  # (M^-1)_ii (its diagonal is filled)
         _, slope = self._flow(spool, p, frac)
-        a = self._a  # row 0 is constant ([0, 1, 0]); rows 1 and 2 are filled here
-        a[:, 1, 1] = -self.damping * inv_inertia
-        a[:, 1, 2] = joint_area * self.supply * inv_inertia
-        a[:, 2, 1] = -self.stiffness * joint_area / self.supply
-        a[:, 2, 2] = self.stiffness * (slope - self.leakage * self.supply) / self.supply
-        step = a * (dt / 2**TAYLOR_SQUARINGS)
-        f = self._eye + step
+        capacity = joint_area * self.supply  # [N m] per unit P_L / P_s
+        step = self._step
+        step[:, 1, 1] = self._step_friction * inv_inertia
+        step[:, 1, 2] = capacity * inv_inertia * self._taylor_dt
+        step[:, 2, 1] = -self._step_valve * joint_area
+        step[:, 2, 2] = self._step_valve * slope + self._step_leak
         term = step
+        f = self._eye + step
         for order in (2, 3, 4):
             term = term @ step / order
-            f = f + term
+            f += term
         for _ in range(TAYLOR_SQUARINGS):
             f = f @ f
-        capacity = joint_area * self.supply
-        accel = self.torque_noise * capacity * inv_inertia  # [rad/s^2]
-        pressure_rate = self.flow_noise * self.flow_gain * self.stiffness / self.supply  # [1/s]
-        noise = self._noise  # diagonal only, overwritten each call
-        noise[:, 0, 0] = (0.5 * accel * dt * dt) ** 2
-        noise[:, 1, 1] = (accel * dt) ** 2
-        noise[:, 2, 2] = (pressure_rate * dt) ** 2
+        dt = self.dt
+        accel = self._accel_noise * joint_area * inv_inertia  # [rad/s^2]
+        noise = self._noise
+        noise[:, 0, 0] = (0.5 * dt * dt * accel) ** 2
+        noise[:, 1, 1] = (dt * accel) ** 2
         return f @ self.cov @ np.swapaxes(f, 1, 2) + noise
 
     def _correct(self, q_meas: np.ndarray, p_meas: np.ndarray) -> None:
-        cov, hm = self.cov, self.h
-        # H selects the angle and the pressure (rows of the identity): H P H^T and P H^T are the selected
-        # entries of P, the same numbers as the products with 0 and 1, without the matrix products
-        cov_ht = cov[:, :, ::2]  # (n, 3, 2) = P H^T
-        s = cov_ht[:, ::2, :].copy()  # (n, 2, 2) = H P H^T
-        s[:, 0, 0] += self.r_angle
-        s[:, 1, 1] += self.r_pressure
-        gain = cov_ht @ np.linalg.inv(s)  # (n, 3, 2)
-        innovation = np.stack([q_meas - self.q, p_meas - self.p], axis=1)[:, :, None]
-        dx = (gain @ innovation)[:, :, 0]
+        """The Kalman update with H selecting the angle and the pressure: S = H P H^T + R is a 2x2 per joint,
+        inverted in closed form; K = P H^T S^-1 and P <- P - K H P, symmetrised."""
+        cov = self.cov
+        col_q, col_p = cov[:, :, 0], cov[:, :, 2]  # (n, 3) the columns P H^T
+        s_qq = col_q[:, 0] + self.r_angle
+        s_pp = col_p[:, 2] + self.r_pressure
+        s_qp = col_p[:, 0]  # = P[0, 2] (P is symmetric)
+        s_pq = col_q[:, 2]
+        inv_det = 1.0 / (s_qq * s_pp - s_qp * s_pq)
+        gain_q = (col_q * s_pp[:, None] - col_p * s_pq[:, None]) * inv_det[:, None]  # (n, 3) K's angle column
+        gain_p = (col_p * s_qq[:, None] - col_q * s_qp[:, None]) * inv_det[:, None]  # (n, 3) K's pressure column
+        dx = gain_q * (q_meas - self.q)[:, None] + gain_p * (p_meas - self.p)[:, None]
         self.q, self.qd, self.p = self.q + dx[:, 0], self.qd + dx[:, 1], self.p + dx[:, 2]
-        cov = (self._eye - gain @ hm) @ cov
+        cov = cov - gain_q[:, :, None] * cov[:, None, 0, :] - gain_p[:, :, None] * cov[:, None, 2, :]
         self.cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))

@@ -76,6 +76,9 @@ class PressureTransducers:
 
     def read(self, load_pressure: np.ndarray, supply_pa: np.ndarray) -> np.ndarray:
         """Measured P_L [Pa] (k,) for true load pressures ``load_pressure`` (k,) at supply ``supply_pa`` (k,)."""
-        port_a = self._reading(0.5 * (supply_pa + load_pressure))
-        port_b = self._reading(0.5 * (supply_pa - load_pressure))
+        ports = np.empty((2, np.shape(load_pressure)[0]))  # both ports in one reading: the noise of A, then B
+        np.add(supply_pa, load_pressure, out=ports[0])
+        np.subtract(supply_pa, load_pressure, out=ports[1])
+        ports *= 0.5
+        port_a, port_b = self._reading(ports)
         return port_a - port_b
