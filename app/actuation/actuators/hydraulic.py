@@ -224,7 +224,7 @@ class HydraulicActuators(Actuator):
         if cmd.q_target is not None and self.controller.position_reference:
             q_ref, qd_ref = np.minimum(np.maximum(cmd.q_target, self.lower), self.upper), self._zeros
         else:
-            qd_ref = cmd.qd if cmd.qd.shape == (n,) and np.all(np.isfinite(cmd.qd)) else self._zeros
+            qd_ref = cmd.qd if cmd.qd.shape == (n,) and np.isfinite(cmd.qd).all() else self._zeros
             over = (np.abs(qd_ref) * self._inv_speed_cap).max()
             if over > 1.0:  # keep the direction, stay inside the derated speed limits
                 qd_ref = qd_ref / over
@@ -298,8 +298,9 @@ class HydraulicActuators(Actuator):
     def _cap(self, spool: np.ndarray, ratio: np.ndarray, load_pressure: np.ndarray) -> np.ndarray:
         """Spools (n,) limited to those that give at most the derated URDF speed at the present load."""
         n = self.n
-        both = self.drives.model.spool_for(ratio * self._cap_speeds, load_pressure)  # (2, k), or (k,) if the
-        high, low = np.broadcast_to(both, (2, self.k))[:, :n]  # model's spool does not follow the speed
+        both = self.drives.model.spool_for(ratio * self._cap_speeds, load_pressure)  # (2, k) ...
+        high, low = (both[0, :n], both[1, :n]) if both.ndim == 2 else (both[:n], both[:n])  # ... or (k,): the
+        # pressure model's spool does not follow the speed
         return np.minimum(np.maximum(spool, np.minimum(low, high)), np.maximum(low, high))
 
     def _flow_sharing(self, scale: float, time_s: float) -> None:
@@ -318,7 +319,11 @@ class HydraulicActuators(Actuator):
         if model.kinematic:
             return
         level = np.abs(model.pressure) / (self._over_ratio * model.c.supply)
-        self._over_time = np.where(level > 1.0, self._over_time + dt, 0.0)
+        above = level > 1.0
+        if not above.any() and not self._over_latched.any() and self._over_hold > 0:  # the usual case: none near
+            self._over_time = np.zeros(self.k)
+            return
+        self._over_time = np.where(above, self._over_time + dt, 0.0)
         fire = (self._over_time >= self._over_hold) & ~self._over_latched
         for i in np.flatnonzero(fire):
             p, ps = model.pressure[i], model.c.supply[i]

@@ -59,6 +59,7 @@ class DampedController(JointController):
         self.accel = np.zeros(n)  # filtered d(qd_ref)/dt [rad/s^2]
         self.last_ref: np.ndarray | None = None
         self.damping_spool = np.zeros(n)  # this sample's active-damping term [-] (n,)
+        self._alpha_dt, self._alpha = -1.0, 0.0  # the high-pass factor and the sampling period [s] it is for
 
     def reset(self) -> None:
         super().reset()
@@ -74,16 +75,22 @@ class DampedController(JointController):
         residual = est.pressure_pa - plant.model_pressure_pa
         if self.slow is None:
             self.slow = residual.copy()
-        self.slow = self.slow + (1.0 - math.exp(-self.highpass_radps * inp.dt_s)) * (residual - self.slow)
+        if inp.dt_s != self._alpha_dt:  # the filter factor of the sampling period, recomputed when it changes
+            self._alpha_dt, self._alpha = inp.dt_s, 1.0 - math.exp(-self.highpass_radps * inp.dt_s)
+        self.slow = self.slow + self._alpha * (residual - self.slow)
         reach = np.minimum(np.maximum(2.0 - plant.oil_radps * plant.valve_lag_s, 0.0), 1.0)
         k_ce = reach * plant.capacitance * np.maximum(2.0 * self.zeta * plant.oil_radps - plant.friction_per_s, 0.0)
-        if self.last_ref is not None and self.lead_s > 0:
-            raw = (inp.qd_ref - self.last_ref) / inp.dt_s
-            self.accel = self.accel + (1.0 - math.exp(-inp.dt_s / self.lead_s)) * (raw - self.accel)
-        self.last_ref = inp.qd_ref.copy()
         error = inp.q_ref - est.q
         error = np.sign(error) * np.maximum(np.abs(error) - self.tolerance, 0.0)
-        feedback = inp.to_spool(inp.qd_ref + self.lead_s * self.accel + self.kp * error)
+        if self.lead_s > 0:
+            if self.last_ref is not None:
+                raw = (inp.qd_ref - self.last_ref) / inp.dt_s
+                self.accel = self.accel + (1.0 - math.exp(-inp.dt_s / self.lead_s)) * (raw - self.accel)
+            self.last_ref = inp.qd_ref.copy()
+            demand = inp.qd_ref + self.lead_s * self.accel + self.kp * error
+        else:  # no acceleration feedforward: the same demand without adding a zero term
+            demand = inp.qd_ref + self.kp * error
+        feedback = inp.to_spool(demand)
         fast = residual - self.slow
         fast = np.sign(fast) * np.maximum(np.abs(fast) - self.pressure_band, 0.0)  # the estimate's noise stays out
         self.damping_spool = -k_ce * fast / plant.flow_gain

@@ -66,10 +66,6 @@ class JointObserver:
         self._noise = np.zeros((n, 3, 3))  # process noise Q, diagonal; the pressure entry is constant
         self._noise[:, 2, 2] = (self.flow_noise * self.flow_gain * self.stiffness / self.supply * self.dt) ** 2
         self._accel_noise = self.torque_noise * self.supply  # [N m] per unit joint area and (M^-1)_ii
-        # per joint, the plain-float constants of the mean's substeps (see update)
-        self._substep = list(zip(self.flow_gain.tolist(), self.area.tolist(), self._leak_supply.tolist(),
-                                 self.supply.tolist(), self._p_low.tolist(), self._p_high.tolist(), strict=True))
-        self._damping_list = self.damping.tolist()
         self.reset(np.zeros(n), np.zeros(n))
 
     def reset(self, q: np.ndarray, pressure: np.ndarray) -> None:
@@ -98,37 +94,27 @@ class JointObserver:
         """Advance one control period with the spools (n,) held over it, then correct with the readings:
         encoder angles [rad] (n,) and transducer P_L [Pa] (n,); ``ratio`` (n,) couples actuator and joint.
 
-        The mean's substeps run on plain floats (seven joints: element by element is cheaper than numpy's
-        per-call cost), with pinocchio's ABA for the coupled accelerations; the covariance as batched 3x3s."""
+        The covariance is propagated as batched 3x3s with the constant entries set once."""
         n, h = self.n, self.dt / self.substeps
         joint_area = ratio * self.area  # [m^3/rad]
         frac = supply_pa[:n] / self.supply
-        model, data, damping, smoothing = self.model, self.data, self._damping_list, SQRT_SMOOTHING**2
-        ratios, spools, fracs = ratio.tolist(), spool.tolist(), frac.tolist()
-        joints = []  # per joint: capacity [N m], valve flow [m^3/s], side, joint area, h 4 beta / V_t, the rest
-        for (gain, area, leak_supply, supply, low, high), j, x, fr, stiffness in zip(
-                self._substep, ratios, spools, fracs, self.stiffness.tolist(), strict=True):
-            side = 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0
-            joints.append((j * area * supply, gain * x, side, j * area, h * stiffness, fr, leak_supply, supply,
-                           low, high))
-        q, qd, p = self.q.tolist(), self.qd.tolist(), self.p.tolist()
+        model, data, damping, smoothing = self.model, self.data, self.damping, SQRT_SMOOTHING**2
+        capacity = joint_area * self.supply  # [N m] per unit P_L / P_s
+        h_stiffness = h * self.stiffness
+        side = np.sign(spool)
+        valve = self.flow_gain * spool
+        q, qd, p = self.q, self.qd, self.p
+        supply, leak, low, high = self.supply, self._leak_supply, self._p_low, self._p_high
         for _ in range(self.substeps):
-            tau = [c[0] * pj - b * v for c, b, pj, v in zip(joints, damping, p, qd, strict=True)]
-            accel = pin.aba(model, data, np.array(q), np.array(qd), np.array(tau)).tolist()
-            q_new, qd_new, p_new = [], [], []
-            for (_, valve, side, area, h_stiffness, fr, leak_supply, supply, low, high), qj, vj, pj, aj in zip(
-                    joints, q, qd, p, accel, strict=True):
-                vj = vj + h * aj
-                q_new.append(qj + h * vj)
-                u = fr - side * pj
-                root = u * (u * u + smoothing) ** -0.25  # smooth_sqrt, element by element
-                pj = pj + h_stiffness * (valve * root - area * vj - leak_supply * pj) / supply
-                p_new.append(low if pj < low else high if pj > high else pj)
-                qd_new.append(vj)
-            q, qd, p = q_new, qd_new, p_new
-        q_arr, p_arr = np.array(q), np.array(p)
-        self.cov = self._propagate(q_arr, spool, p_arr, frac, joint_area)
-        self.q, self.qd, self.p = q_arr, np.array(qd), p_arr
+            tau = capacity * p - damping * qd
+            qd = qd + h * pin.aba(model, data, q, qd, tau)
+            q = q + h * qd
+            u = frac - side * p
+            root = u * (u * u + smoothing) ** -0.25  # smooth_sqrt's root, without its second result
+            p = p + h_stiffness * (valve * root - joint_area * qd - leak * p) / supply
+            np.minimum(np.maximum(p, low, out=p), high, out=p)
+        self.cov = self._propagate(q, spool, p, frac, joint_area)
+        self.q, self.qd, self.p = q, qd, p
         self._correct(q_meas, p_meas / self.supply)
 
     def _propagate(self, q: np.ndarray, spool: np.ndarray, p: np.ndarray, frac: np.ndarray,
