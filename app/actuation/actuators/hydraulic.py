@@ -184,13 +184,12 @@ class HydraulicActuators(Actuator):
             self._sample(np.array([s[0] for s in states]), sim.time_s)
             self._next_sample += self.sample_dt
         drives = self.drives
-        speeds = [s[1] for s in states]
-        qd = [speeds[j] for j in self._chain_list]
+        qd = [states[j][1] for j in self._chain_list]
         if self._finger_list:
             w = self._finger_weight
             mean = 0.0
             for j in self._finger_list:
-                mean += w * speeds[j]
+                mean += w * states[j][1]
             qd.append(mean)
         q_k = self._to_k @ np.array([s[0] for s in states]) if drives.transmission.linked.size else None
         out = drives.advance(q_k, qd, sim.dt_s)
@@ -218,6 +217,7 @@ class HydraulicActuators(Actuator):
         if self.k > n:
             q_k[n] = self._finger_mean @ q_full
         ratio = drives.transmission.ratios(q_k) if drives.transmission.linked.size else drives.ratio
+        joint_area = ratio * drives.arrays.area  # [m^3/rad, m^2] (k,) actuator flow per joint speed
         estimate = self._observe(ratio) if self.observer is not None else None
         q_load, qd_load = (q, qd) if estimate is None else (estimate.q, estimate.qd)
         self.load = pin.rnea(self._robot.model, self._pin_data, q_load, qd_load, self._zeros)
@@ -230,7 +230,7 @@ class HydraulicActuators(Actuator):
                 qd_ref = qd_ref / over
             grip_flow = abs(cmd.gripper * self.grip_speed * drives.arrays.area[n]) if self.k > n else 0.0
             flows = self._flows
-            np.multiply(ratio[:n] * drives.arrays.area[:n], qd_ref, out=flows[:n])
+            np.multiply(joint_area[:n], qd_ref, out=flows[:n])
             flows[n:] = grip_flow
             scale = share(flows, self.share_flow)
             if scale < 1.0:  # flow sharing: every joint slows by the same factor, the tool keeps its direction
@@ -242,7 +242,7 @@ class HydraulicActuators(Actuator):
                 q_ref = np.minimum(np.maximum(q_ref, self.lower), self.upper)
         self.q_ref = q_ref
         self._load_k[:n] = self.load + self._damping * qd_ref  # the drive's own friction is load, too
-        model_pressure = self._load_k / (ratio * drives.arrays.area)
+        model_pressure = self._load_k / joint_area
         load_pressure = model_pressure
         if estimate is not None and self.invert_at_estimate:  # the valve's flow at the pressure it really sees
             load_pressure = model_pressure.copy()
@@ -253,11 +253,11 @@ class HydraulicActuators(Actuator):
         spools: list[np.ndarray] = []
         shares: list[float] = []
         pump_flow = drives.supply.spec.pump_max_flow_m3ps
+        leak_flow = drives.arrays.leakage * np.abs(load_pressure)  # [m^3/s] (k,)
 
         def to_spool(speed: np.ndarray) -> np.ndarray:
             self._speed_k[:n] = speed
-            flows = ratio * drives.arrays.area * self._speed_k + drives.arrays.leakage * np.abs(load_pressure)
-            shares.append(share(flows, pump_flow))
+            shares.append(share(joint_area * self._speed_k + leak_flow, pump_flow))
             spools.append(drives.model.spool_for(ratio * self._speed_k * shares[-1], load_pressure))
             return spools[-1][:n]
 

@@ -62,6 +62,7 @@ class Drives:
         self.spool = np.zeros(len(specs))  # present spool positions (k,), normalised
         self._damped = bool(np.any(self.damping))
         self._damping = self.damping.tolist()
+        self._linked = bool(self.transmission.linked.size)  # some ratio follows the joint angle
         self.ratio = self.transmission.ratios(np.zeros(len(specs)))
         self._lag_dt = -1.0
         self._lag = np.ones(len(specs))
@@ -110,7 +111,7 @@ class Drives:
         (k,) (or imposed speeds); the joint coordinates ``q`` (k,) are read only by cylinder linkages (else None
         will do)."""
         model, supply = self.model, self.supply
-        if self.transmission.linked.size:
+        if self._linked:
             self.ratio = self.transmission.ratios(np.asarray(q, dtype=float))
         ratio = self.ratio.tolist()
         if supply is not None:
