@@ -100,18 +100,18 @@ class JointObserver:
         frac = supply_pa[:n] / self.supply
         model, data, damping, smoothing = self.model, self.data, self.damping, SQRT_SMOOTHING**2
         capacity = joint_area * self.supply  # [N m] per unit P_L / P_s
-        h_stiffness = h * self.stiffness
+        h_rate = h * self.stiffness / self.supply  # [1/m^3] per substep: P_L / P_s change per oil volume
         side = np.sign(spool)
-        valve = self.flow_gain * spool
+        valve = h_rate * self.flow_gain * spool  # [-] per substep at no load
+        displaced = h_rate * joint_area  # [s/rad] per substep and rad/s
+        keep = 1.0 - h_rate * self._leak_supply  # [-] what the leakage leaves of P_L per substep
         q, qd, p = self.q, self.qd, self.p
-        supply, leak, low, high = self.supply, self._leak_supply, self._p_low, self._p_high
+        low, high = self._p_low, self._p_high
         for _ in range(self.substeps):
-            tau = capacity * p - damping * qd
-            qd = qd + h * pin.aba(model, data, q, qd, tau)
+            qd = qd + h * pin.aba(model, data, q, qd, capacity * p - damping * qd)
             q = q + h * qd
             u = frac - side * p
-            root = u * (u * u + smoothing) ** -0.25  # smooth_sqrt's root, without its second result
-            p = p + h_stiffness * (valve * root - joint_area * qd - leak * p) / supply
+            p = keep * p + valve * (u * (u * u + smoothing) ** -0.25) - displaced * qd  # the root of smooth_sqrt
             np.minimum(np.maximum(p, low, out=p), high, out=p)
         self.cov = self._propagate(q, spool, p, frac, joint_area)
         self.q, self.qd, self.p = q, qd, p
