@@ -53,7 +53,7 @@ class JointObserver:
         self.torque_noise, self.flow_noise = float(torque_noise), float(flow_noise)
         self.r_angle = np.broadcast_to(np.asarray(angle_variance, dtype=float), (n,)).copy()
         self.r_pressure = float(pressure_variance) / self.supply**2  # in (P_L / P_s)^2
-        # constants of the hot path (the same values, in the same order of operations, as written out)
+        # constants of the hot path: the equations of update and _propagate with their fixed factors folded
         self._p_low, self._p_high = -self.relief / self.supply, self.relief / self.supply
         self._leak_supply = self.leakage * self.supply
         self._eye = np.eye(3)
