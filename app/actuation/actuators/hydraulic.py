@@ -4,8 +4,8 @@ Per physics step (``before_step``): a control sample when one is due (every ``1 
 encoder readings -> angle and speed estimate (and, for controllers with ``uses_observer``, the port pressure
 transducers -> the joint observer) -> RNEA load (pinocchio) -> controller -> the speed cap -> valve signals
 -> spools through the valve lag and amplifier ramp; then, every step, the shared pump's supply node, the
-hydraulic model at the PyBullet joint speeds and the actuator efforts applied as joint torques
-(``Sim.set_full_torques``; the default motors are off).
+hydraulic model at the PyBullet joint speeds and the actuator efforts applied as joint torques (one
+``getJointStates`` and one ``setJointMotorControlArray`` per step, in plain floats; the default motors are off).
 
 Two rules hold for every controller (app/actuation/hydraulics/supply.py and controllers/base.py): the speed
 demands go through flow sharing, one factor for all joints when the valves would need more than the pump
@@ -99,6 +99,12 @@ class HydraulicActuators(Actuator):
         self._from_k = self._to_k.T.copy()
         self._speeds_from_k = (self._from_k > 0).astype(float)  # imposed speeds: every finger at the gripper's
         self._chain = sim.chain_in_full
+        # the per-step path works on plain floats (see before_step): the same maps as index lists
+        self._chain_list = sim.chain_in_full.tolist()
+        self._finger_list = sim.fingers_in_full.tolist() if grip else []
+        self._finger_weight = 1.0 / len(self._finger_list) if grip else 0.0
+        self._actuator_of = [(int(np.flatnonzero(self._from_k[j])[0]), float(self._from_k[j].max()))
+                             for j in range(len(sim.full_ids))]  # full-model joint -> (actuator, force share)
         self._finger_mean = self._to_k[n] if grip else np.zeros(len(sim.full_ids))  # (nq,) weights
         self._damping = self.drives.damping[:n]
         self.grip_speed = float(cfg["gripper"].get("speed_mps", 0.1)) if grip else 0.0
@@ -125,6 +131,10 @@ class HydraulicActuators(Actuator):
             self.observer = JointObserver(self.drives.arrays, self.drives.damping, robot.model, self.sample_dt,
                                           angle_var, pressure.load_pressure_variance, float(obs["torque_noise"]),
                                           float(obs["flow_noise"]), int(obs["substeps"]))
+        arrays = self.drives.arrays  # the oil-column constants of the chain joints (see _plant_terms)
+        self._stiffness, self._flow_gain = arrays.stiffness[:n].copy(), arrays.flow_gain[:n].copy()
+        self._capacitance = np.zeros(n) + (0.0 if self.drives.kinematic else 1.0 / arrays.stiffness[:n])
+        self._spool_tau = self.drives.spool_tau[:n].copy()
         over = cfg["overload"]
         self._over_ratio, self._over_hold = float(over["pressure_ratio"]), float(over["hold_s"])
         self._pin_data = robot.model.createData()
@@ -151,32 +161,51 @@ class HydraulicActuators(Actuator):
         self._next_check = sim.time_s
         self._over_time = np.zeros(k)
         self._over_latched = np.zeros(k, dtype=bool)
-        self.torque = np.zeros(k)
+        self._torque = [0.0] * k
         self._cmd = JointCommand(qd=np.zeros(n))
         self._zeros = np.zeros(n)
         self._speed_k = np.zeros(k)  # joint speed demands (k,) handed to the plant inversion
         self._load_k = np.zeros(k)  # RNEA load efforts (k,), 0 for the gripper
         self._q_k = np.zeros(k)  # measured joint coordinates (k,): encoders, then the gripper travel
+        self._flows = np.zeros(k)  # the speed command's valve flows (k,) [m^3/s], for flow sharing
+        cap = np.zeros((2, k))  # the speed caps' two directions (2, k) [rad/s], 0 for the gripper (see _cap)
+        cap[0, :n], cap[1, :n] = self.speed_cap, -self.speed_cap
+        self._cap_speeds = cap
 
     # -- loop interface ---------------------------------------------------------------------------------------
     def command(self, cmd: JointCommand) -> None:
         self._cmd = cmd
 
     def before_step(self, sim: Sim) -> None:
-        q_full, qd_full = sim.full_state()
+        # one joint-state read per step, in plain floats: the fixed cost of numpy calls on nine joints is most of
+        # this step's work, so the maps between joints and actuators are index lists, not matrix products
+        states = sim.client.getJointStates(sim.arm_id, sim.full_ids)
         if sim.time_s >= self._next_sample - 1e-9:
-            self._sample(q_full, sim.time_s)
+            self._sample(np.array([s[0] for s in states]), sim.time_s)
             self._next_sample += self.sample_dt
         drives = self.drives
-        qd = self._to_k @ qd_full
-        out = drives.step(self._to_k @ q_full if drives.transmission.linked.size else qd, qd, sim.dt_s)
+        qd = [states[j][1] for j in self._chain_list]
+        if self._finger_list:
+            w = self._finger_weight
+            mean = 0.0
+            for j in self._finger_list:
+                mean += w * states[j][1]
+            qd.append(mean)
+        q_k = self._to_k @ np.array([s[0] for s in states]) if drives.transmission.linked.size else None
+        out = drives.advance(q_k, qd, sim.dt_s)
         if drives.kinematic:
             sim.client.setJointMotorControlArray(sim.arm_id, sim.full_ids, pybullet.VELOCITY_CONTROL,
-                                                 targetVelocities=(self._speeds_from_k @ out).tolist(),
+                                                 targetVelocities=[out[i] for i, _ in self._actuator_of],
                                                  forces=[SPEED_MOTOR_EFFORT] * len(sim.full_ids))
         else:
-            self.torque = out
-            sim.set_full_torques(self._from_k @ out)
+            self._torque = out
+            sim.client.setJointMotorControlArray(sim.arm_id, sim.full_ids, pybullet.TORQUE_CONTROL,
+                                                 forces=[out[i] * share for i, share in self._actuator_of])
+
+    @property
+    def torque(self) -> np.ndarray:
+        """Actuator efforts (k,) [N m, N] of the last step (zeros before the first, and with the simple model)."""
+        return np.array(self._torque)
 
     def _sample(self, q_full: np.ndarray, time_s: float) -> None:
         """One control sample from the true joint angles (full-model order), which only the sensors see."""
@@ -188,18 +217,22 @@ class HydraulicActuators(Actuator):
         if self.k > n:
             q_k[n] = self._finger_mean @ q_full
         ratio = drives.transmission.ratios(q_k) if drives.transmission.linked.size else drives.ratio
+        joint_area = ratio * drives.arrays.area  # [m^3/rad, m^2] (k,) actuator flow per joint speed
         estimate = self._observe(ratio) if self.observer is not None else None
         q_load, qd_load = (q, qd) if estimate is None else (estimate.q, estimate.qd)
         self.load = pin.rnea(self._robot.model, self._pin_data, q_load, qd_load, self._zeros)
         if cmd.q_target is not None and self.controller.position_reference:
             q_ref, qd_ref = np.minimum(np.maximum(cmd.q_target, self.lower), self.upper), self._zeros
         else:
-            qd_ref = cmd.qd if cmd.qd.shape == (n,) and np.all(np.isfinite(cmd.qd)) else self._zeros
+            qd_ref = cmd.qd if cmd.qd.shape == (n,) and np.isfinite(cmd.qd).all() else self._zeros
             over = (np.abs(qd_ref) * self._inv_speed_cap).max()
             if over > 1.0:  # keep the direction, stay inside the derated speed limits
                 qd_ref = qd_ref / over
             grip_flow = abs(cmd.gripper * self.grip_speed * drives.arrays.area[n]) if self.k > n else 0.0
-            scale = share(np.append(ratio[:n] * drives.arrays.area[:n] * qd_ref, grip_flow), self.share_flow)
+            flows = self._flows
+            np.multiply(joint_area[:n], qd_ref, out=flows[:n])
+            flows[n:] = grip_flow
+            scale = share(flows, self.share_flow)
             if scale < 1.0:  # flow sharing: every joint slows by the same factor, the tool keeps its direction
                 qd_ref = qd_ref * scale
             q_ref = self.q_ref
@@ -209,7 +242,7 @@ class HydraulicActuators(Actuator):
                 q_ref = np.minimum(np.maximum(q_ref, self.lower), self.upper)
         self.q_ref = q_ref
         self._load_k[:n] = self.load + self._damping * qd_ref  # the drive's own friction is load, too
-        model_pressure = self._load_k / (ratio * drives.arrays.area)
+        model_pressure = self._load_k / joint_area
         load_pressure = model_pressure
         if estimate is not None and self.invert_at_estimate:  # the valve's flow at the pressure it really sees
             load_pressure = model_pressure.copy()
@@ -220,11 +253,11 @@ class HydraulicActuators(Actuator):
         spools: list[np.ndarray] = []
         shares: list[float] = []
         pump_flow = drives.supply.spec.pump_max_flow_m3ps
+        leak_flow = drives.arrays.leakage * np.abs(load_pressure)  # [m^3/s] (k,)
 
         def to_spool(speed: np.ndarray) -> np.ndarray:
             self._speed_k[:n] = speed
-            flows = ratio * drives.arrays.area * self._speed_k + drives.arrays.leakage * np.abs(load_pressure)
-            shares.append(share(flows, pump_flow))
+            shares.append(share(joint_area * self._speed_k + leak_flow, pump_flow))
             spools.append(drives.model.spool_for(ratio * self._speed_k * shares[-1], load_pressure))
             return spools[-1][:n]
 
@@ -258,18 +291,16 @@ class HydraulicActuators(Actuator):
         n, arrays, obs = self.n, self.drives.arrays, self.observer
         inv_inertia = obs.inv_inertia
         joint_area = np.abs(self.drives.ratio[:n]) * arrays.area[:n]
-        capacitance = 0.0 if self.drives.kinematic else 1.0 / arrays.stiffness[:n]
-        oil = np.sqrt(joint_area**2 * inv_inertia * arrays.stiffness[:n])
-        return PlantTerms(oil, self._damping * inv_inertia, np.zeros(n) + capacitance, arrays.flow_gain[:n],
-                          model_pressure, self.drives.spool_tau[:n])
+        oil = np.sqrt(joint_area**2 * inv_inertia * self._stiffness)
+        return PlantTerms(oil, self._damping * inv_inertia, self._capacitance, self._flow_gain, model_pressure,
+                          self._spool_tau)
 
     def _cap(self, spool: np.ndarray, ratio: np.ndarray, load_pressure: np.ndarray) -> np.ndarray:
         """Spools (n,) limited to those that give at most the derated URDF speed at the present load."""
-        n, model = self.n, self.drives.model
-        cap = np.zeros(self.k)
-        cap[:n] = self.speed_cap
-        high = model.spool_for(ratio * cap, load_pressure)[:n]
-        low = model.spool_for(-ratio * cap, load_pressure)[:n]
+        n = self.n
+        both = self.drives.model.spool_for(ratio * self._cap_speeds, load_pressure)  # (2, k) ...
+        high, low = (both[0, :n], both[1, :n]) if both.ndim == 2 else (both[:n], both[:n])  # ... or (k,): the
+        # pressure model's spool does not follow the speed
         return np.minimum(np.maximum(spool, np.minimum(low, high)), np.maximum(low, high))
 
     def _flow_sharing(self, scale: float, time_s: float) -> None:
@@ -288,7 +319,11 @@ class HydraulicActuators(Actuator):
         if model.kinematic:
             return
         level = np.abs(model.pressure) / (self._over_ratio * model.c.supply)
-        self._over_time = np.where(level > 1.0, self._over_time + dt, 0.0)
+        above = level > 1.0
+        if not above.any() and not self._over_latched.any() and self._over_hold > 0:  # the usual case: none near
+            self._over_time = np.zeros(self.k)
+            return
+        self._over_time = np.where(above, self._over_time + dt, 0.0)
         fire = (self._over_time >= self._over_hold) & ~self._over_latched
         for i in np.flatnonzero(fire):
             p, ps = model.pressure[i], model.c.supply[i]
@@ -320,14 +355,14 @@ class HydraulicActuators(Actuator):
         joints/torque (n,) [N m]; hydraulics/gripper_force (1,) [N] (with fingers); joints/load_rnea (n,) [N m];
         encoders (n,) [ticks]; with the observer: joints/qd_estimate (n,) [rad/s] and
         hydraulics/pressure_measured (k,) [Pa] (the transducers' P_L)."""
-        model, n, supply = self.drives.model, self.n, self.drives.supply
+        model, n, supply, torque = self.drives.model, self.n, self.drives.supply, self.torque
         out = {"valves": self.valves(), "hydraulics/pressure": model.pressure.copy(),
                "hydraulics/supply": np.array([supply.pressure, supply.pump_flow, supply.demand, self.share_scale]),
-               "hydraulics/flow": model.flow.copy(), "joints/torque": self.torque[:n].copy(),
+               "hydraulics/flow": model.flow.copy(), "joints/torque": torque[:n],
                "joints/load_rnea": np.asarray(self.load, dtype=float).copy(),
                "encoders": self.reader.ticks.astype(float)}
         if self.k > n:
-            out["hydraulics/gripper_force"] = self.torque[n:].copy()
+            out["hydraulics/gripper_force"] = torque[n:]
         if self.observer is not None:
             out["joints/qd_estimate"] = self.observer.qd.copy()
             out["hydraulics/pressure_measured"] = self.pressure_meas.copy()
