@@ -29,7 +29,7 @@ import pybullet
 from app.core.command import Gripper
 from app.robot.physics import Sim
 from app.session.grasp import TOUCH_M, GraspConfig, GraspManager
-from app.session.telemetry import TelemetrySink
+from app.session.telemetry import NullSink, TelemetrySink
 from worlds import WORLD_MODULES, get_world_plugin
 from worlds.base import TaskStatus, World, WorldBody
 
@@ -102,6 +102,15 @@ class TaskMonitor:
         self.graspable = {key for key, b in self.names.items() if b.graspable}
         self._touching: set[tuple[int, int, int]] = set()
         self._moving = [b for b in self.bodies if not b.static]
+        self._moving_paths = [f"/world/{b.name}" for b in self._moving]
+        self._links_of: dict[int, tuple[list[int], list[int]]] = {}  # body id -> (indices in _moving, link indices)
+        for i, b in enumerate(self._moving):
+            if b.link_index >= 0:
+                rows, links = self._links_of.setdefault(b.body_id, ([], []))
+                rows.append(i)
+                links.append(b.link_index)
+        self._bases = [(i, b.body_id) for i, b in enumerate(self._moving) if b.link_index < 0]
+        self._records = type(sink) is not NullSink  # without a recording nobody reads the per-tick poses and scalars
         self.status = self.world.status(sim)
         self._phase: str | None = None  # the phase last recorded
         js = sim.joint_state()  # the scene at the start, recorded with the shapes (the first tick is later)
@@ -140,6 +149,19 @@ class TaskMonitor:
         s = c.getLinkState(b.body_id, b.link_index, computeForwardKinematics=1)
         return s[0], s[1]
 
+    def moving_poses(self) -> list[tuple[tuple, tuple]]:
+        """(position [m], xyzw quaternion) of every moving body now, in ``bodies()`` order: one batched
+        ``getLinkStates`` per multibody (the same forward kinematics as one ``getLinkState`` per link)."""
+        cid = self.sim.client._client
+        out: list[tuple[tuple, tuple]] = [((), ())] * len(self._moving)
+        for i, body in self._bases:
+            out[i] = pybullet.getBasePositionAndOrientation(body, physicsClientId=cid)
+        for body, (rows, links) in self._links_of.items():
+            states = pybullet.getLinkStates(body, links, computeForwardKinematics=1, physicsClientId=cid)
+            for i, state in zip(rows, states, strict=True):
+                out[i] = (state[0], state[1])
+        return out
+
     def _name(self, body: int, link: int) -> str:
         b = self.names.get((body, link))
         if b is not None:
@@ -172,10 +194,10 @@ class TaskMonitor:
             self._phase = self.status.phase
             self.sink.text("/task/phase", time_s, f"{time_s:7.2f} s  {self.status.phase or '-'} "
                            f"(progress {100 * self.status.progress:.0f}%)")
-        for b in self._moving:
-            p, q = self._pose(b)
-            self.sink.body_pose(f"/world/{b.name}", time_s, p, q)
-        self.sink.scalars(self.scalars())
+        if self._records:
+            for path, (p, q) in zip(self._moving_paths, self.moving_poses(), strict=True):
+                self.sink.body_pose(path, time_s, p, q)
+            self.sink.scalars(self.scalars())
         return TaskTick(self.status, self.success, held, frozenset() if held is None else frozenset({held.body_id}))
 
     def _collisions(self, points: list[tuple], held: WorldBody | None) -> None:

@@ -52,6 +52,11 @@ def shackle_shapes(geometry: LinkGeometry) -> list[Shape]:
                   HOOK_RGBA)]
 
 
+# centre [m] (3,), xyzw quaternion (4,), linear [m/s] (3,) and angular [rad/s] (3,) velocity, world axes
+LinkState = tuple[tuple[float, float, float], tuple[float, float, float, float], tuple[float, float, float],
+                  tuple[float, float, float]]
+
+
 @dataclass(frozen=True)
 class ChainLayout:
     """Where the chain hangs: the bottom link's centre [m] (3,), link count and each link's yaw [rad] (N,)."""
@@ -124,6 +129,11 @@ class ChainModel(ABC):
     @abstractmethod
     def link_velocities(self) -> np.ndarray:
         """Linear [m/s] and angular [rad/s] velocity of every link, shape (N, 6)."""
+
+    @abstractmethod
+    def link_states(self) -> list[LinkState]:
+        """Every link's pose and velocity now, bottom first, as plain floats (the task's per-tick read: one
+        batched query where PyBullet has one)."""
 
     def _quiet_motors(self, body: int, friction: dict[int, float]) -> None:
         """Default velocity motors off, except Coulomb friction [N m or N] on the joints in ``friction``."""

@@ -16,7 +16,7 @@ import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from worlds.base import WorldBody
-from worlds.hoist_chain.chain import HOOK_MASS_KG, JOINT_DAMPING_NMS, LINK_DAMPING, ChainLayout, ChainModel
+from worlds.hoist_chain.chain import HOOK_MASS_KG, JOINT_DAMPING_NMS, LINK_DAMPING, ChainLayout, ChainModel, LinkState
 from worlds.primitives import IDENTITY_QUAT, Shape, mass_properties, quat_about, shape_arrays
 
 
@@ -71,6 +71,15 @@ class CollisionChain(ChainModel):
 
     def link_velocities(self) -> np.ndarray:
         return np.array([np.concatenate(self.client.getBaseVelocity(b)) for b in self.links])
+
+    def link_states(self) -> list[LinkState]:
+        cid, pose, velocity = self.client._client, pybullet.getBasePositionAndOrientation, pybullet.getBaseVelocity
+        out = []
+        for b in self.links:  # free bodies: no batched query; straight to pybullet (the wrapper costs ~0.4 us)
+            p, q = pose(b, physicsClientId=cid)
+            v, w = velocity(b, physicsClientId=cid)
+            out.append((p, q, v, w))
+        return out
 
     def bodies(self) -> list[WorldBody]:
         out = [WorldBody("chain/hook", self.hook, 1, self.hook_shapes_com)]
@@ -148,6 +157,11 @@ class SimpleChain(ChainModel):
         states = self.client.getLinkStates(self.body, self.link_index, computeLinkVelocity=1,
                                            computeForwardKinematics=1)
         return np.array([np.concatenate([s[6], s[7]]) for s in states])
+
+    def link_states(self) -> list[LinkState]:
+        states = pybullet.getLinkStates(self.body, self.link_index, computeLinkVelocity=1, computeForwardKinematics=1,
+                                        physicsClientId=self.client._client)  # one query for every link
+        return [(s[0], s[1], s[6], s[7]) for s in states]
 
     def bodies(self) -> list[WorldBody]:
         out = [WorldBody("chain/hook", self.body, 0, self.hook_shapes)]

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pybullet
 
 from app.core.observation import Waypoint
 from app.robot.physics import Sim
@@ -90,6 +91,8 @@ class HoistChainWorld(World):
         self.hanging_kg = self.chain.hanging_mass_kg
         k = self.config.crane_stiffness_n_m
         self._damping = 2.0 * math.sqrt(k * self.hanging_kg)  # [N s/m] critical
+        self._weight_n = self.hanging_kg * GRAVITY  # [N] what the hoist holds
+        self._hoist = self.chain.hoist_axis
         self.task = ChainTask(self.chain, sim.arm_id, self.plate_top_z, AXIS_XY, self.slot_m, self.config)
 
     def reset(self, seed: int) -> None:
@@ -101,13 +104,14 @@ class HoistChainWorld(World):
         self.task.reset()
 
     def before_step(self, sim: Sim) -> None:
-        body, joint = self.chain.hoist_axis
-        s, v = sim.client.getJointState(body, joint)[:2]
-        force = self.hanging_kg * GRAVITY - self.config.crane_stiffness_n_m * s - self._damping * v
-        sim.client.setJointMotorControl2(body, joint, 1, force=force)  # 1: pybullet.TORQUE_CONTROL
+        body, joint = self._hoist
+        cid = sim.client._client  # every physics step: straight to pybullet, not through the client wrapper
+        s, v = pybullet.getJointState(body, joint, physicsClientId=cid)[:2]
+        force = self._weight_n - self.config.crane_stiffness_n_m * s - self._damping * v
+        pybullet.setJointMotorControl2(body, joint, pybullet.TORQUE_CONTROL, force=force, physicsClientId=cid)
 
     def status(self, sim: Sim) -> TaskStatus:
-        return self.task.status(sim.time_s)
+        return self.task.status(sim.time_s, sim.arm_contact_points())
 
     def plan(self, tool_home: Pose) -> list[Waypoint]:
         centre, quat = self.chain.link_poses()[0]
