@@ -10,6 +10,8 @@ from app.core.command import OperatorCommand, stop_command
 from app.core.config import SessionConfig
 from app.core.feedback import Feedback
 from app.robot.robot_model import RobotModel
+from app.session.context import TickContext
+from app.session.hooks import SessionHook
 from app.session.loop import Session
 from drivers.base import Driver, Health, HealthState
 from drivers.master_arm.driver import MasterArmDriver
@@ -67,6 +69,41 @@ def test_a_box_resting_on_the_palm_is_felt_as_its_weight_about_the_tool() -> Non
         jac = np.array(feedback.tool_jacobian)
         assert jac.shape == (6, 7) and jac == pytest.approx(session.kinematics.jacobian)
         assert feedback.gripper_force_n == 0.0  # nothing between the fingers
+
+
+class Silent(StillOperator):
+    """The same operator on a device that shows nothing: it keeps the base class's ``send_feedback``."""
+
+    send_feedback = Driver.send_feedback
+
+
+class Keep(SessionHook):
+    """Keeps every tick's context, to read its feedback only after the run."""
+
+    def __init__(self) -> None:
+        self.ticks: list[TickContext] = []
+
+    def after_tick(self, ctx: TickContext) -> None:
+        self.ticks.append(ctx)
+
+
+def _box_on_the_palm(driver: Driver, hooks: list[SessionHook]) -> None:
+    with Session(SessionConfig(duration_s=None), driver=driver, hooks=hooks) as session:
+        c, palm = session.sim.client, session.sim.joint_ids[-1]
+        top = c.getAABB(session.sim.arm_id, palm)[1][2]
+        shape = c.createCollisionShape(c.GEOM_BOX, halfExtents=[BOX_HALF_M] * 3)
+        c.createMultiBody(baseMass=BOX_KG, baseCollisionShapeIndex=shape, basePosition=[1.2, 1.35, top + BOX_HALF_M])
+        for _ in range(30):  # the box lands and settles: the wrench changes from tick to tick
+            session.tick()
+
+
+def test_a_hook_reading_feedback_late_gets_what_a_device_would_have_been_sent_that_tick() -> None:
+    sent, kept = StillOperator(), Keep()
+    _box_on_the_palm(sent, [])
+    _box_on_the_palm(Silent(), [kept])  # nobody takes feedback: the loop builds it when a hook reads it
+    late = [ctx.feedback for ctx in kept.ticks]  # read after the run, long after each tick's physics
+    assert late == sent.feedback and late[-1].contact_wrench_world[2] < -10.0  # the box's weight, as sent
+    assert len({f.contact_wrench_world for f in late}) > 5  # tick by tick values, not the last tick's
 
 
 def test_the_grip_force_while_the_scripted_operator_holds_the_pin() -> None:

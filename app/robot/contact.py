@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pybullet
 
 from app.robot.physics import Sim
 
@@ -45,16 +46,26 @@ class ContactSensor:
         self.hand_links = frozenset(hand)
         self.finger_links = tuple(sim.finger_ids)
 
-    def read(self, tool_position: np.ndarray, tool_rotation: np.ndarray,
-             held: tuple[int, int] | None = None) -> ContactReading:
-        """The contact forces now; ``held`` is the held object's (body id, link index), None when nothing is held."""
-        sim = self.sim
-        points = sim.arm_contact_points()
-        hand = [p for p in points if p[3] in self.hand_links and p[2] != sim.arm_id
+    def points(self, held: tuple[int, int] | None = None) -> tuple[tuple, tuple]:
+        """The contact points a reading is made of, now: the arm's (body A) and the held object's (``held``: its
+        (body id, link index); () when nothing is held). :meth:`read` turns them into forces at any later time."""
+        if held is None:
+            return self.sim.arm_contact_points(), ()
+        held_points = pybullet.getContactPoints(bodyA=held[0], linkIndexA=held[1], physicsClientId=self.sim._cid)
+        return self.sim.arm_contact_points(), tuple(held_points)
+
+    def read(self, tool_position: np.ndarray, tool_rotation: np.ndarray, held: tuple[int, int] | None = None,
+             points: tuple[tuple, tuple] | None = None) -> ContactReading:
+        """The contact forces now, or of ``points`` (from :meth:`points`, taken with the same ``held``); ``held``
+        is the held object's (body id, link index), None when nothing is held."""
+        arm_id = self.sim.arm_id
+        arm_points, held_points = self.points(held) if points is None else points
+        hand = [p for p in arm_points if p[3] in self.hand_links and p[2] != arm_id
                 and (held is None or p[2] != held[0]) and p[8] <= TOUCH_M]
-        if held is not None:
-            hand += [p for p in sim.client.getContactPoints(bodyA=held[0], linkIndexA=held[1])
-                     if p[2] != sim.arm_id and p[8] <= TOUCH_M]
+        hand += [p for p in held_points if p[2] != arm_id and p[8] <= TOUCH_M]
+        gripping = [p for p in arm_points if p[3] in self.finger_links and p[2] != arm_id and p[8] <= TOUCH_M]
+        if not hand and not gripping:  # nothing touches the hand (most ticks): the same zeros, without the algebra
+            return ContactReading(np.zeros(6), np.zeros(6), 0.0)
         force, moment = np.zeros(3), np.zeros(3)
         origin = np.asarray(tool_position, dtype=float)
         for p in hand:
@@ -64,7 +75,6 @@ class ContactSensor:
         world = np.concatenate([force, moment])
         rot = np.asarray(tool_rotation, dtype=float)
         tool = np.concatenate([rot.T @ force, rot.T @ moment])
-        per_finger = [sum(p[9] for p in points if p[3] == f and p[2] != sim.arm_id and p[8] <= TOUCH_M)
-                      for f in self.finger_links]
+        per_finger = [sum(p[9] for p in gripping if p[3] == f) for f in self.finger_links]
         grip = float(np.mean(per_finger)) if per_finger else 0.0
         return ContactReading(world, tool, max(0.0, grip))

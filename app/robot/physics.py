@@ -7,6 +7,7 @@ the gripper is reported as a finger travel [m] per finger (both fingers move tog
 from __future__ import annotations
 
 import functools
+import operator
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,6 +18,8 @@ from pybullet_utils.bullet_client import BulletClient
 
 from app.core.errors import ModelError
 from app.robot.robot_model import RobotModel
+
+_POSITION, _SPEED = operator.itemgetter(0), operator.itemgetter(1)  # of a getJointStates row
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,6 +116,7 @@ class Sim:
         self.chain_in_full = np.array([self.full_names.index(name) for name in robot.joint_names])
         self.fingers_in_full = np.array([self.full_names.index(n) for n in self.finger_names], dtype=int)
         self.link_index = link_index
+        self._chain_and_fingers = self.joint_ids + self.finger_ids  # the sensing read, chain first
         for i in range(c.getNumJoints(self.arm_id)):
             c.changeDynamics(self.arm_id, i, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0)
             c.setJointMotorControl2(self.arm_id, i, pybullet.VELOCITY_CONTROL, force=0.0)
@@ -153,16 +157,23 @@ class Sim:
 
     def joint_state(self) -> JointState:
         """Measured chain state from the simulator (the ground truth; controllers see encoders)."""
-        q, qd = self.full_state()
-        chain = self.chain_in_full
-        fingers = float(np.mean(q[self.fingers_in_full])) if self.fingers_in_full.size else 0.0
-        return JointState(q[chain], qd[chain], fingers)
+        states = pybullet.getJointStates(self.arm_id, self._chain_and_fingers, physicsClientId=self._cid)  # one call
+        n = len(self.joint_ids)
+        chain = states[:n]
+        fingers = 0.0
+        if len(states) > n:  # the fingers' mean travel, summed in numpy's order (np.mean gives the same bits)
+            total = states[n][0]
+            for row in states[n + 1:]:
+                total += row[0]
+            fingers = total / (len(states) - n)
+        return JointState(np.fromiter(map(_POSITION, chain), float, n), np.fromiter(map(_SPEED, chain), float, n),
+                          fingers)
 
     def full_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Positions and speeds of every movable joint in pinocchio's full-model order, shapes (nq,)."""
         states = pybullet.getJointStates(self.arm_id, self.full_ids, physicsClientId=self._cid)  # one call
-        n = len(states)  # fromiter over the rows: ~3 us cheaper than zip(*) and np.array per physics step
-        return np.fromiter((s[0] for s in states), float, n), np.fromiter((s[1] for s in states), float, n)
+        n = len(states)  # fromiter over the rows: cheaper than zip(*) and np.array (every physics step)
+        return np.fromiter(map(_POSITION, states), float, n), np.fromiter(map(_SPEED, states), float, n)
 
     def set_full_torques(self, tau: np.ndarray) -> None:
         """Apply efforts [N m or N] to every movable joint, pinocchio's full-model order (nq,)."""

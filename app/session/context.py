@@ -127,7 +127,9 @@ class TickContext:
         latency_s: input-to-valve latency [s]: the tick's start, when the command reached the actuators,
             minus the command's timestamp, when its input was read.
         health: the driver's health this tick.
-        feedback: what the loop sent the driver this tick (lights, limiter, contact, ...).
+        feedback: what the loop sent the driver this tick (lights, limiter, contact, ...); for a driver that takes
+            no feedback the loop builds it only when a hook first reads it (the same value: its inputs are this
+            tick's, taken when the tick ran). Constructed from ``feedback_source``: the Feedback, or how to build it.
         sink: where to log.
         request_stop: ends the session after this tick, ``request_stop(reason)``.
         aids: what the twist aids did this tick (docs/operator-aids.md).
@@ -148,8 +150,17 @@ class TickContext:
     task: TaskStatus
     latency_s: float
     health: Health
-    feedback: Feedback
+    feedback_source: Feedback | Callable[[], Feedback]
     sink: TelemetrySink
     request_stop: Callable[[str], None]
     aids: AidResult = field(default_factory=lambda: AidResult(np.zeros(6)))
     operator_command: OperatorCommand | None = None
+
+    @property
+    def feedback(self) -> Feedback:
+        """The tick's :class:`Feedback` (see the class docstring), built on first use and kept."""
+        source = self.feedback_source
+        if not isinstance(source, Feedback):
+            source = source()
+            object.__setattr__(self, "feedback_source", source)
+        return source

@@ -9,7 +9,9 @@ whose watchdogs count wall-clock time), are paced to the wall clock and count ov
 
 from __future__ import annotations
 
+import functools
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -21,7 +23,7 @@ from app.core.command import Gripper, Mode, OperatorCommand, stop_command
 from app.core.command_log import default_log_path
 from app.core.config import SessionConfig
 from app.core.errors import CommandError, OutputError
-from app.core.feedback import Feedback
+from app.core.feedback import Feedback, LightState
 from app.core.observation import Observation
 from app.recording.recorder import Recorder
 from app.robot.contact import ContactSensor
@@ -35,7 +37,7 @@ from app.session.injection import InjectedDriver, inject
 from app.session.lights import LightsConfig, StatusLights
 from app.session.metrics import SessionMetrics
 from app.session.output_guard import OutputGuard, describe
-from app.session.pedal import with_pedal
+from app.session.pedal import PedalDriver, with_pedal
 from app.session.progress import ProgressBar
 from app.session.schema import LIMITER_COLOURS, LIMITERS, latency_scalars, loop_scalars, prefixed
 from app.session.task import TaskMonitor, TaskTick
@@ -48,6 +50,14 @@ from worlds import get_world_plugin
 from worlds.base import World
 
 GRIPPER_SPEED = {Gripper.OPEN: 1.0, Gripper.CLOSE: -1.0, Gripper.HOLD: 0.0}
+
+
+def takes_feedback(driver: Driver) -> bool:
+    """True when ``driver``, or the driver a pedal or an injected link wraps, has a ``send_feedback`` of its own
+    (its class's or one set on it; the base class's does nothing)."""
+    while isinstance(driver, (InjectedDriver, PedalDriver)) and "send_feedback" not in getattr(driver, "__dict__", ()):
+        driver = driver.inner
+    return type(driver).send_feedback is not Driver.send_feedback or "send_feedback" in getattr(driver, "__dict__", ())
 
 
 class Session:
@@ -106,6 +116,9 @@ class Session:
         self.actuator.attach(self.sim)
         self._n_locked = max(1, robot.n - 6)  # redundant joints the seed resolver locks
         self.timer = CycleTimer(cfg.loop_dt_s)
+        self._dt_s, self._steps = cfg.loop_dt_s, cfg.steps_per_tick  # (properties of the config: read once)
+        # the per-step world hook, skipped for worlds that keep World's empty one (most)
+        self._world_step = None if type(self.world).before_step is World.before_step else self.world.before_step
         self.metrics = SessionMetrics(cfg, robot.velocity_limit)
         self._recording = cfg.record_path is not None
         log = cfg.recording.commands_out or (default_log_path(cfg.record_path) if self._recording else None)
@@ -196,12 +209,14 @@ class Session:
             target = None if cmd.mode is not Mode.JOINT_POSITION or not cmd.enable else np.array(cmd.joint_targets)
             self.actuator.command(JointCommand(result.qd, target, GRIPPER_SPEED[cmd.gripper]))
         with timer.section("physics"):
-            for _ in range(cfg.steps_per_tick):
-                self.world.before_step(sim)
-                self.actuator.before_step(sim)
-                sim.step()
+            world_step, actuator_step, step = self._world_step, self.actuator.before_step, sim.step
+            for _ in range(self._steps):
+                if world_step is not None:
+                    world_step(sim)
+                actuator_step(sim)
+                step()
         self._tick += 1
-        self.time_s = self._tick * cfg.loop_dt_s
+        self.time_s = self._tick * self._dt_s
         with timer.section("sense"):
             kin = self.kinematics = self._kinematics()
             for kind, text in self.actuator.drain_events():
@@ -209,11 +224,13 @@ class Session:
             self.task_tick = self.task.update(self.time_s, cmd.gripper, kin.pose.position)
             self.observation = self._observe(result)
         # the valve (actuator) command of this tick was issued at the tick's start, time_s - loop_dt_s
-        latency = self.time_s - cfg.loop_dt_s - cmd.timestamp_s
+        latency = self.time_s - self._dt_s - cmd.timestamp_s
         with timer.section("hooks"):
             health = self.driver.health
-            events, self._pending = tuple(self._pending), []
-            ctx = TickContext(self.time_s, self._tick - 1, cfg.loop_dt_s, cmd, dx, result, candidate,
+            events = ()
+            if self._pending:
+                events, self._pending = tuple(self._pending), []
+            ctx = TickContext(self.time_s, self._tick - 1, self._dt_s, cmd, dx, result, candidate,
                               self.observation, kin, events, self.task_tick.status, latency, health,
                               self._feedback(cmd, result, health, events), self.sink, self.request_stop,
                               self.aids.last, None if self.link is None else self.link.newest)
@@ -232,30 +249,44 @@ class Session:
         return self.aids.shape(twist, self.kinematics, self.task_tick.held)
 
     def _feedback(self, cmd: OperatorCommand, result: SafetyResult, health: Health,
-                  events: tuple[Event, ...]) -> Feedback:
-        """Step the status lights and send the driver this tick's feedback (a failing driver is counted)."""
-        obs, robot = self.observation, self.robot
+                  events: tuple[Event, ...]) -> Feedback | Callable[[], Feedback]:
+        """Step the status lights and send the driver this tick's feedback (a failing driver is counted). A driver
+        that takes no feedback is sent none: then this returns how to build it from this tick's values, for the
+        hooks' :class:`TickContext` to call if one reads it."""
+        obs = self.observation
         driver_error = self.gate.driver_errors > self._errors_seen
         self._errors_seen = self.gate.driver_errors
         estop = bool(self.driver.estopped)
-        inputs = self.lights.inputs(self.time_s, health, estop, driver_error, cmd, result, obs, events,
-                                    self.actuator.valves())
-        self.lights.update(self.time_s, health, inputs, self.sink)
-        severity = result.severity if 0.0 <= result.severity <= 1.0 else 1.0
-        distance = tuple(np.minimum(obs.q - robot.lower, robot.upper - obs.q).tolist())  # [rad] to the nearer limit
-        kin, held = self.kinematics, self.task_tick.held
-        touch = self.contacts.read(kin.pose.position, kin.pose.rotation,
-                                   None if held is None else (held.body_id, held.link_index))
-        feedback = Feedback(self.time_s, self.lights.state("interface"), self.lights.state("manipulator"),
-                            result.limiter, severity, distance, obs.in_contact, cmd.gripper, held is not None,
-                            estop, self.lights.fault, tuple(touch.wrench_world.tolist()),
-                            tuple(touch.wrench_tool.tolist()), tuple(map(tuple, kin.jacobian.tolist())),
-                            touch.grip_force_n)
+        lights = self.lights
+        inputs = lights.inputs(self.time_s, health, estop, driver_error, cmd, result, obs, events,
+                               self.actuator.valves())
+        lights.update(self.time_s, health, inputs, self.sink)
+        held = self.task_tick.held
+        held_key = None if held is None else (held.body_id, held.link_index)
+        build = functools.partial(self._build_feedback, self.time_s, lights.state("interface"),
+                                  lights.state("manipulator"), lights.fault, result, obs, cmd.gripper, held_key,
+                                  estop, self.kinematics, self.contacts.points(held_key))
+        if not takes_feedback(self.driver):  # (asked every tick: a driver's send_feedback may be replaced live)
+            return build
+        feedback = build()
         try:
             self.driver.send_feedback(feedback)
         except Exception as exc:  # a faulty driver never stops the loop
             self.gate.fault(exc)
         return feedback
+
+    def _build_feedback(self, time_s: float, interface: LightState, manipulator: LightState, fault: bool,
+                        result: SafetyResult, obs: Observation, gripper: Gripper, held: tuple[int, int] | None,
+                        estop: bool, kin: KinematicState, points: tuple[tuple, tuple]) -> Feedback:
+        """One tick's :class:`Feedback` from that tick's values (it reads nothing that changes later)."""
+        robot = self.robot
+        severity = result.severity if 0.0 <= result.severity <= 1.0 else 1.0
+        distance = tuple(np.minimum(obs.q - robot.lower, robot.upper - obs.q).tolist())  # [rad] to the nearer limit
+        touch = self.contacts.read(kin.pose.position, kin.pose.rotation, held, points)
+        return Feedback(time_s, interface, manipulator, result.limiter, severity, distance, obs.in_contact, gripper,
+                        held is not None, estop, fault, tuple(touch.wrench_world.tolist()),
+                        tuple(touch.wrench_tool.tolist()), tuple(map(tuple, kin.jacobian.tolist())),
+                        touch.grip_force_n)
 
     def _record(self, ctx: TickContext) -> None:
         """The tick's telemetry row: the loop's schema, the actuator's, the driver's inputs and counters."""
