@@ -23,7 +23,7 @@ the resolver's. sigma_min and the thresholds are in the Jacobian's mixed units (
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -94,20 +94,22 @@ class SafetyLayer:
                               "smallest joint range of this arm; pass a smaller --limit-margin")
         if not 0.0 <= self.sigma_stop < self.sigma_slow:
             raise ConfigError(f"--sigma-stop ({self.sigma_stop:g}) must lie in [0, --sigma-slow ({self.sigma_slow:g}))")
+        self._inner_low = self.lower + self.margin_rad  # [rad] the margins' edges (bounds() every tick)
+        self._inner_high = self.upper - self.margin_rad
 
     def resolve(self, resolver: Resolver, problem: ResolverInput) -> tuple[SafetyResult, int]:
         """Run ``resolver`` on ``problem`` under every limiter; returns the result and the chosen candidate."""
         result = resolver.solve(problem)
         jac, q, dt = problem.jacobian, problem.q, problem.dt_s
         singular_values = np.linalg.svd(jac, compute_uv=False)
-        sigma, manip = float(singular_values[-1]), float(np.prod(singular_values))
+        sigma, manip = float(singular_values[-1]), float(singular_values.prod())
         qd = np.asarray(result.qd, dtype=float)
-        if qd.shape != q.shape or not np.all(np.isfinite(qd)):
+        if qd.shape != q.shape or not np.isfinite(qd).all():
             return self._nonfinite(q, f"resolver {resolver.name!r} returned {qd!r}", sigma, manip), -1
         acted: list[tuple[str, float]] = []
         low, high = self.bounds(q, dt)
         over = (qd > high) | (qd < low)
-        if np.any(over):
+        if over.any():
             qd, unserved = self._reresolve(qd, over, low, high, jac)
             acted.append(("position", unserved))
         if sigma < self.sigma_slow:  # predict with the step the velocity limit will allow
@@ -117,9 +119,9 @@ class SafetyLayer:
                 qd = qd * scale
                 acted.append(("singularity", 1.0 - scale))
         qd = self._velocity(qd, acted)
-        if not np.all(np.isfinite(qd)):
+        if acted and not np.isfinite(qd).all():  # (untouched, qd is the resolver's finite output)
             return self._nonfinite(q, "a limiter produced a non-finite joint velocity", sigma, manip), -1
-        return replace(_result(qd, acted, sigma, manip), info=result.info), result.candidate
+        return _result(qd, acted, sigma, manip, result.info), result.candidate
 
     def filter(self, qd: np.ndarray, q: np.ndarray, dt_s: float, jacobian: np.ndarray | None = None) -> SafetyResult:
         """Position and velocity limits on a joint-space command ``qd`` [rad/s] at ``q`` [rad] for one period
@@ -128,15 +130,15 @@ class SafetyLayer:
         sigma = manip = float("nan")
         if jacobian is not None:
             singular_values = np.linalg.svd(jacobian, compute_uv=False)
-            sigma, manip = float(singular_values[-1]), float(np.prod(singular_values))
+            sigma, manip = float(singular_values[-1]), float(singular_values.prod())
         qd = np.asarray(qd, dtype=float)
-        if qd.shape != q.shape or not np.all(np.isfinite(qd)):
+        if qd.shape != q.shape or not np.isfinite(qd).all():
             return self._nonfinite(q, f"joint command {qd!r} is not finite", sigma, manip)
         acted: list[tuple[str, float]] = []
         low, high = self.bounds(q, dt_s)
-        clipped = np.clip(qd, low, high)
-        if np.any(clipped != qd):
-            removed = float(np.max(np.abs(qd - clipped) / self.velocity_limit))
+        clipped = np.minimum(np.maximum(qd, low), high)  # np.clip's values, without its wrapper
+        if (clipped != qd).any():
+            removed = float((np.abs(qd - clipped) / self.velocity_limit).max())
             acted.append(("position", min(1.0, removed)))
             qd = clipped
         return _result(self._velocity(qd, acted), acted, sigma, manip)
@@ -144,8 +146,8 @@ class SafetyLayer:
     # -- limiters ------------------------------------------------------------------------------------------
     def bounds(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Joint velocity interval [low, high] (n,) [rad/s] that keeps q + qd dt inside the margins (contains 0)."""
-        low = np.minimum((self.lower + self.margin_rad - q) / dt, 0.0)
-        high = np.maximum((self.upper - self.margin_rad - q) / dt, 0.0)
+        low = np.minimum((self._inner_low - q) / dt, 0.0)
+        high = np.maximum((self._inner_high - q) / dt, 0.0)
         return low, high
 
     def _reresolve(self, qd: np.ndarray, over: np.ndarray, low: np.ndarray, high: np.ndarray,
@@ -181,7 +183,7 @@ class SafetyLayer:
         return scale
 
     def _velocity(self, qd: np.ndarray, acted: list[tuple[str, float]]) -> np.ndarray:
-        ratio = float(np.max(np.abs(qd) / self.velocity_limit))
+        ratio = float((np.abs(qd) / self.velocity_limit).max())
         if ratio <= 1.0:
             return qd
         acted.append(("velocity", 1.0 - 1.0 / ratio))
@@ -193,8 +195,10 @@ class SafetyLayer:
         return SafetyResult(np.zeros_like(q, dtype=float), "nonfinite", 1.0, sigma, manip, ("nonfinite",), event)
 
 
-def _result(qd: np.ndarray, acted: list[tuple[str, float]], sigma: float, manip: float) -> SafetyResult:
+def _result(qd: np.ndarray, acted: list[tuple[str, float]], sigma: float, manip: float,
+            info: dict[str, float] | None = None) -> SafetyResult:
+    info = {} if info is None else info
     if not acted:
-        return SafetyResult(qd, "", 0.0, sigma, manip)
+        return SafetyResult(qd, "", 0.0, sigma, manip, (), "", info)
     name, severity = max(acted, key=lambda item: item[1])  # first of equals wins (max keeps the first)
-    return SafetyResult(qd, name, float(severity), sigma, manip, tuple(a for a, _ in acted))
+    return SafetyResult(qd, name, float(severity), sigma, manip, tuple(a for a, _ in acted), "", info)

@@ -119,9 +119,10 @@ class AidStage:
         an aid engages or lets go), and return ``result`` with jerk-limited joint velocities (``--aids smooth``)
         within ``safety``'s position bounds at ``q`` [rad] (n,); unchanged without smoothing."""
         acted = self.last
-        for name in acted.acted:
-            self.acted_ticks[name] += 1
-        self.any_acted_ticks += bool(acted.acted)
+        if acted.acted:
+            for name in acted.acted:
+                self.acted_ticks[name] += 1
+            self.any_acted_ticks += 1
         if acted.aid != self._active:
             if acted.aid:
                 self.event("aid", f"{acted.aid} acts (severity {acted.severity:.2f})", "info")
@@ -134,6 +135,8 @@ class AidStage:
         return replace(result, qd=self.smoother.apply(result.qd, low, high, enable))
 
     def _note_engagement(self) -> None:
+        if not self.chain.enabled and not self._engaged:  # every aid off (the usual session): nothing to note
+            return
         engaged = {a.name for a in self.chain.aids if a.name in self.chain.enabled and a.engaged}
         for name in sorted(engaged - self._engaged):
             self.engagements[name] += 1

@@ -45,9 +45,8 @@ def resolve(cmd: OperatorCommand, q: np.ndarray, rotation: np.ndarray, jac: np.n
     ``jac`` (6, n); returns (safety result, resolver candidate or -1, commanded world twist (6,), after
     ``shape``)."""
     dt = cfg.loop_dt_s
-    zero_twist = np.zeros(6)
     if not cmd.enable:
-        return safety.filter(np.zeros(robot.n), q, dt, jac), -1, zero_twist
+        return safety.filter(np.zeros(robot.n), q, dt, jac), -1, np.zeros(6)
     if cmd.mode is Mode.TWIST:
         dx = cmd.physical_twist(cfg.max_linear_mps, cfg.max_angular_radps)
         if cmd.frame is Frame.TOOL:  # tool-frame twist -> world axes
@@ -62,4 +61,4 @@ def resolve(cmd: OperatorCommand, q: np.ndarray, rotation: np.ndarray, jac: np.n
     else:
         qd = POSITION_GAIN * (per_joint(cmd.joint_targets, "joint_targets", robot.n) - q)
         qd = np.clip(qd, -robot.velocity_limit * cmd.speed_scale, robot.velocity_limit * cmd.speed_scale)
-    return safety.filter(qd, q, dt, jac), -1, zero_twist
+    return safety.filter(qd, q, dt, jac), -1, np.zeros(6)
