@@ -30,7 +30,7 @@ class SessionMetrics:
     def add_tick(self, commanded: np.ndarray, achieved: np.ndarray, qd: np.ndarray, limiter: str) -> None:
         """Commanded and achieved world twists (6,), measured joint speeds (n,) [rad/s], active limiter."""
         self.tracking.add(commanded, achieved)
-        self.max_speed_ratio = max(self.max_speed_ratio, float(np.max(np.abs(qd) / self.velocity_limit)))
+        self.max_speed_ratio = max(self.max_speed_ratio, float((np.abs(qd) / self.velocity_limit).max()))
         if limiter:
             self.limiter_ticks[limiter] += 1
 

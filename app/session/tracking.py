@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 SETTLE_S = 0.5  # [s] ticks this soon after a command change are transients, not tracking
@@ -31,46 +33,57 @@ class TwistTracking:
         self.settle_ticks = round(SETTLE_S / tick_s)
         self._start: np.ndarray | None = None  # the segment's first normalised command
         self._age = 0  # ticks since the segment began
-        self._seg = np.zeros(3)  # settled ticks in the segment: count, sum and sum of squares of the speed ratio
+        self._seg = [0.0, 0.0, 0.0]  # settled ticks in the segment: count, sum and sum of squares of the speed ratio
         self._ripple_sq = 0.0  # sum over ended segments of count * variance
-        self.settled = np.zeros(3)  # settled ticks overall: count, along, across
+        self.settled = [0.0, 0.0, 0.0]  # settled ticks overall: count, along, across (plain floats: every tick)
 
     def add(self, commanded: np.ndarray, achieved: np.ndarray) -> None:
         """Add one tick: commanded and achieved world-frame twists (6,) [m/s, rad/s]."""
         c, a = commanded * self.scale, achieved * self.scale
-        cn = float(np.linalg.norm(c))
-        if cn < 1e-9 or not np.all(np.isfinite(a)):
+        cn = math.sqrt(c.dot(c))  # ||c||: np.linalg.norm's arithmetic (dot, then sqrt) without its wrapper
+        if cn < 1e-9 or not np.isfinite(a).all():
             self._end_segment()
             return
         u = c / cn
         along = float(a @ u)
-        across = float(np.linalg.norm(a - along * u))
-        an = float(np.linalg.norm(a))
+        off = a - along * u
+        across = math.sqrt(off.dot(off))
+        an = math.sqrt(a.dot(a))
         self.cosine_sum += along / an if an > 1e-12 else 0.0
         self.commanded_ticks += 1
         self.along += max(along, 0.0)
         self.across += across
-        if self._start is None or float(np.linalg.norm(c - self._start)) > CHANGE:
+        if self._start is None:
+            moved = True
+        else:
+            step = c - self._start
+            moved = math.sqrt(step.dot(step)) > CHANGE
+        if moved:
             self._end_segment()
             self._start = c
         self._age += 1
         if self._age > self.settle_ticks:
             ratio = along / cn
-            self._seg += (1.0, ratio, ratio * ratio)
-            self.settled += (1.0, max(along, 0.0), across)
+            seg, settled = self._seg, self.settled
+            seg[0] += 1.0
+            seg[1] += ratio
+            seg[2] += ratio * ratio
+            settled[0] += 1.0
+            settled[1] += max(along, 0.0)
+            settled[2] += across
 
     def _end_segment(self) -> None:
         count, total, squares = self._seg
         if count > 1:
             self._ripple_sq += max(squares - total * total / count, 0.0)
-        self._seg = np.zeros(3)
+        self._seg = [0.0, 0.0, 0.0]
         self._start, self._age = None, 0
 
     def summary(self) -> dict[str, float | None]:
         """mean_cosine, off_axis_ratio, settled_off_axis_ratio, speed_ripple (None when there is nothing to
         measure) and settled_ticks."""
         count, along, across = self.settled
-        pending = self._seg.copy()
+        pending = list(self._seg)
         ripple_sq = self._ripple_sq
         if pending[0] > 1:
             ripple_sq += max(pending[2] - pending[1] ** 2 / pending[0], 0.0)
