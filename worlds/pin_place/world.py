@@ -17,6 +17,7 @@ hole axis and within ``offset_tol_m`` of it at both outer plate faces, and the a
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -134,21 +135,24 @@ class PinPlaceWorld(World):
         self.client.resetBaseVelocity(self.pin, [0, 0, 0], [0, 0, 0])
         self._last_touch_s, self._touched_ever = 0.0, False
 
-    def insertion(self, position: np.ndarray, quaternion: np.ndarray) -> Insertion:
+    def insertion(self, position: Sequence[float], quaternion: Sequence[float]) -> Insertion:
         """Where a pin at (centre [m] (3,), xyzw quaternion (4,)) sits relative to the clevis."""
         c = self.config
-        axis = np.reshape(pybullet.getMatrixFromQuaternion(quaternion), (3, 3))[:, 2]
-        axis = axis if axis[1] >= 0 else -axis  # pointing into the wall
+        rot = pybullet.getMatrixFromQuaternion(quaternion)  # row-major (9,): the pin's axis is column 2
+        ax, ay, az = rot[2], rot[5], rot[8]
+        if not ay >= 0:  # pointing into the wall (plain floats: a handful of numbers every tick)
+            ax, ay, az = -ax, -ay, -az
         half = c.pin_length_m / 2 - c.pin_diameter_m / 2  # the full-diameter (cylindrical) part
-        tip = position + axis * half
-        tail = position - axis * half
-        plates = sum(tip[1] >= y + c.plate_thickness_m and tail[1] <= y for y in self.plates_y)
+        px, py, pz = position
+        tip_y, tail_y = py + ay * half, py - ay * half
+        plates = sum(tip_y >= y + c.plate_thickness_m and tail_y <= y for y in self.plates_y)
         offsets = []
         for y in (self.plates_y[0], self.back_face_y):  # where the pin's axis crosses the outer plate faces
-            point = position + axis * (y - position[1]) / max(axis[1], 1e-9)
-            offsets.append(math.hypot(point[0] - HOLE_AXIS[0], point[2] - HOLE_AXIS[1]))
-        angle = math.degrees(math.acos(min(1.0, axis[1])))
-        return Insertion(float(tip[1] - FRONT_Y), float(FRONT_Y - tail[1]), int(plates), angle, float(max(offsets)))
+            along, run = y - py, max(ay, 1e-9)
+            x, z = px + ax * along / run, pz + az * along / run
+            offsets.append(math.hypot(x - HOLE_AXIS[0], z - HOLE_AXIS[1]))
+        angle = math.degrees(math.acos(min(1.0, ay)))
+        return Insertion(float(tip_y - FRONT_Y), float(FRONT_Y - tail_y), int(plates), angle, float(max(offsets)))
 
     def placed(self, ins: Insertion) -> bool:
         """Through both plates, its axis within the angle and offset tolerances of the hole axis."""
@@ -158,10 +162,10 @@ class PinPlaceWorld(World):
 
     def status(self, sim: Sim) -> TaskStatus:
         c = self.config
-        position, quat = (np.array(v) for v in self.client.getBasePositionAndOrientation(self.pin))
+        position, quat = pybullet.getBasePositionAndOrientation(self.pin, physicsClientId=self.client._client)
         ins = self.insertion(position, quat)
-        points = pybullet.getContactPoints(bodyA=self.pin, bodyB=self.arm_id, physicsClientId=self.client._client)
-        if any(p[8] <= TOUCH_M for p in points):
+        pin = self.pin  # the arm's contact points of this step (queried once), those with the pin
+        if any(p[2] == pin and p[8] <= TOUCH_M for p in sim.arm_contact_points()):
             self._last_touch_s, self._touched_ever = sim.time_s, True
         through = self.placed(ins)
         released = self._touched_ever and sim.time_s - self._last_touch_s >= c.settle_s
