@@ -170,6 +170,8 @@ class StatusLights:
         self.config = config
         self.joint_names, self.lower, self.upper, self.dt_s = tuple(joint_names), lower, upper, dt_s
         self.interface, self.manipulator = InterfaceLightMachine(), ManipulatorLightMachine()
+        self._machines = (("interface", self.interface, COLOURS),
+                          ("manipulator", self.manipulator, MANIPULATOR_COLOURS))
         self.reason = {"interface": "", "manipulator": ""}
         self.time_in: dict[str, dict[str, float]] = {"interface": {}, "manipulator": {}}
         self.transitions = 0
@@ -214,23 +216,22 @@ class StatusLights:
     def _valves_active(self, command: OperatorCommand, safety: SafetyResult, obs: Observation,
                        valves: np.ndarray | None) -> bool:
         if valves is not None:
-            return bool(np.any(np.abs(np.asarray(valves) - 0.5) > VALVE_DEADBAND))
+            return bool((np.abs(np.asarray(valves) - 0.5) > VALVE_DEADBAND).any())
         opening = obs.gripper_opening_m
         gripper_moving = command.gripper is not Gripper.HOLD and abs(opening - self._last_opening) > 1e-7
         self._last_opening = opening
-        return bool(np.any(np.abs(safety.qd) > MOTION_EPS_RADPS)) or gripper_moving
+        return bool((np.abs(safety.qd) > MOTION_EPS_RADPS).any()) or gripper_moving
 
     def update(self, time_s: float, health: Health, inputs: LightInputs, sink: TelemetrySink) -> None:
         """Advance both machines one tick on ``inputs``; log each change on ``/telemetry/lights/<light>`` and
         the state indices in the tick's row."""
-        reasons = {"interface": health.message or health.state.value, "manipulator": inputs.joint_error}
-        for name, machine, colours in (("interface", self.interface, COLOURS),
-                                       ("manipulator", self.manipulator, MANIPULATOR_COLOURS)):
+        for name, machine, colours in self._machines:
             if machine.step(inputs):
                 self.transitions += 1
                 colour, rgb = colours[machine.state]
-                self.reason[name] = reasons[name]
-                text = f"{machine.state.value} ({colour})" + (f": {reasons[name]}" if reasons[name] else "")
+                reason = (health.message or health.state.value) if name == "interface" else inputs.joint_error
+                self.reason[name] = reason
+                text = f"{machine.state.value} ({colour})" + (f": {reason}" if reason else "")
                 sink.text(f"/telemetry/lights/{name}", time_s, text, rgb)
                 self._shown[name] = self._light(name)
             spent = self.time_in[name]

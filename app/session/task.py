@@ -19,6 +19,7 @@ headless run itself once ``success`` turns True.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -34,6 +35,7 @@ from worlds import WORLD_MODULES, get_world_plugin
 from worlds.base import TaskStatus, World, WorldBody
 
 EventSink = Callable[[str, str, str], None]  # (kind, text, level)
+NOTHING: frozenset[int] = frozenset()
 
 
 class TaskMetrics:
@@ -52,7 +54,8 @@ class TaskMetrics:
     def add_tool(self, position: np.ndarray) -> None:
         """Tool position [m] (3,) after a tick: adds to the path length."""
         if self._last_tool is not None:
-            self.tool_path_m += float(np.linalg.norm(position - self._last_tool))
+            step = position - self._last_tool  # np.linalg.norm's arithmetic (dot, then sqrt) without its wrapper
+            self.tool_path_m += math.sqrt(step.dot(step))
         self._last_tool = position.copy()
 
     def summary(self, status: TaskStatus) -> dict[str, Any]:
@@ -198,7 +201,7 @@ class TaskMonitor:
             for path, (p, q) in zip(self._moving_paths, self.moving_poses(), strict=True):
                 self.sink.body_pose(path, time_s, p, q)
             self.sink.scalars(self.scalars())
-        return TaskTick(self.status, self.success, held, frozenset() if held is None else frozenset({held.body_id}))
+        return TaskTick(self.status, self.success, held, NOTHING if held is None else frozenset({held.body_id}))
 
     def _collisions(self, points: list[tuple], held: WorldBody | None) -> None:
         forces: dict[tuple[int, int, int], float] = {}

@@ -36,6 +36,8 @@ class ScriptedDriver(Driver):
         self._dwell_until: float | None = None
         self._gripper = Gripper.HOLD
         self._start_rotation: np.ndarray | None = None
+        self._health_at = -1  # the waypoint index _health describes
+        self._health = Health(HealthState.OK)
 
     @property
     def finished(self) -> bool:
@@ -52,7 +54,11 @@ class ScriptedDriver(Driver):
     def health(self) -> Health:
         if not self._connected:
             return Health(HealthState.DISCONNECTED, "not connected")
-        return Health(HealthState.OK, f"waypoint {min(self.index + 1, len(self.waypoints))}/{len(self.waypoints)}")
+        if self._health_at != self.index:  # asked every tick; it changes once a waypoint
+            self._health_at = self.index
+            self._health = Health(HealthState.OK, f"waypoint {min(self.index + 1, len(self.waypoints))}/"
+                                                  f"{len(self.waypoints)}")
+        return self._health
 
     def poll(self, now_s: float, obs: Observation | None) -> OperatorCommand | None:
         if not self._connected or obs is None or self.finished:
