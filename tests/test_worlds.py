@@ -169,6 +169,41 @@ def test_chain_detection_rejects_a_quarter_turn_and_counts_whole_turns(chain_wor
     chain_world.reset(0)
 
 
+@pytest.mark.parametrize("model", ["simple", "collision"])
+def test_the_chain_read_once_a_tick_agrees_with_its_per_link_queries(model: str) -> None:
+    """The task's batched link states are the model's link poses and velocities, and its kinetic energy is
+    sum(m v^2 / 2 + w_link^T I w_link / 2) with the angular velocity in each link's axes."""
+    sim = Sim(RobotModel(HMM_URDF, "tool"))
+    try:
+        world = HoistChainWorld(ChainConfig(model=model))
+        world.build(sim)
+        world.reset(0)
+        chain, c = world.chain, sim.client
+        body, hoist = chain.hoist_axis
+        c.resetJointState(body, hoist, 0.0, 0.3)  # the hook bounces: every link moves
+        if model == "simple":
+            c.resetJointState(chain.body, 1, 0.0, 1.0)  # and the swivel turns the chain
+        else:
+            for link in chain.links:  # free links: each swings and turns
+                c.resetBaseVelocity(link, [0.2, 0.0, 0.3], [0.5, 0.2, 1.0])
+        for _ in range(20):
+            world.before_step(sim)
+            sim.step()
+        states = chain.link_states()
+        poses, velocities = chain.link_poses(), chain.link_velocities()
+        assert len(states) == len(poses) == world.config.links
+        for (p, q, v, w), (pose_p, pose_q), vel in zip(states, poses, velocities, strict=True):
+            assert np.array_equal(p, pose_p) and np.array_equal(q, pose_q)
+            assert np.array_equal(np.concatenate([v, w]), vel)
+        rot = [np.reshape(c.getMatrixFromQuaternion(q), (3, 3)) for _, q in poses]
+        w_link = np.array([r.T @ vel[3:] for r, vel in zip(rot, velocities, strict=True)])
+        energy = 0.5 * chain.link_mass_kg * np.sum(velocities[:, :3] ** 2) + 0.5 * np.sum(
+            np.asarray(chain.link_inertia) * w_link ** 2)
+        assert energy > 1.0 and world.task.kinetic_energy(states) == pytest.approx(energy, rel=1e-12)
+    finally:
+        sim.close()
+
+
 def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product of xyzw quaternions."""
     ax, ay, az, aw = a
