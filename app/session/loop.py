@@ -230,16 +230,19 @@ class Session:
             events = ()
             if self._pending:
                 events, self._pending = tuple(self._pending), []
-            ctx = TickContext(self.time_s, self._tick - 1, self._dt_s, cmd, dx, result, candidate,
-                              self.observation, kin, events, self.task_tick.status, latency, health,
-                              self._feedback(cmd, result, health, events), self.sink, self.request_stop,
-                              self.aids.last, None if self.link is None else self.link.newest)
-            for hook in self.hooks:
-                hook.after_tick(ctx)
+            feedback = self._feedback(cmd, result, health, events)
+            ctx = None
+            if self.hooks or self._recording:  # (nobody reads a context otherwise)
+                ctx = TickContext(self.time_s, self._tick - 1, self._dt_s, cmd, dx, result, candidate,
+                                  self.observation, kin, events, self.task_tick.status, latency, health, feedback,
+                                  self.sink, self.request_stop, self.aids.last,
+                                  None if self.link is None else self.link.newest)
+                for hook in self.hooks:
+                    hook.after_tick(ctx)
         with timer.section("record"):
             self.metrics.add_tick(dx, kin.achieved_twist, kin.qd_true, result.limiter)
             self.metrics.add_latency(latency, cmd.enable)
-            if self._recording:
+            if ctx is not None and self._recording:
                 self._record(ctx)
         timer.end_tick()
         return self.observation
