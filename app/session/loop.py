@@ -23,7 +23,7 @@ from app.core.command import Gripper, Mode, OperatorCommand, stop_command
 from app.core.command_log import default_log_path
 from app.core.config import SessionConfig
 from app.core.errors import CommandError, OutputError
-from app.core.feedback import Feedback, LightState
+from app.core.feedback import Feedback
 from app.core.observation import Observation
 from app.recording.recorder import Recorder
 from app.robot.contact import ContactSensor
@@ -31,13 +31,14 @@ from app.robot.physics import Sim
 from app.robot.robot_model import RobotModel
 from app.session.aids import AidStage
 from app.session.context import ConsoleAccess, Event, KinematicState, SessionInfo, TickContext
+from app.session.feedback_stage import build_feedback, takes_feedback
 from app.session.gate import CommandGate
 from app.session.hooks import SessionHook
 from app.session.injection import InjectedDriver, inject
 from app.session.lights import LightsConfig, StatusLights
 from app.session.metrics import SessionMetrics
 from app.session.output_guard import OutputGuard, describe
-from app.session.pedal import PedalDriver, with_pedal
+from app.session.pedal import with_pedal
 from app.session.progress import ProgressBar
 from app.session.schema import LIMITER_COLOURS, LIMITERS, latency_scalars, loop_scalars, prefixed
 from app.session.task import TaskMonitor, TaskTick
@@ -50,14 +51,6 @@ from worlds import get_world_plugin
 from worlds.base import World
 
 GRIPPER_SPEED = {Gripper.OPEN: 1.0, Gripper.CLOSE: -1.0, Gripper.HOLD: 0.0}
-
-
-def takes_feedback(driver: Driver) -> bool:
-    """True when ``driver``, or the driver a pedal or an injected link wraps, has a ``send_feedback`` of its own
-    (its class's or one set on it; the base class's does nothing)."""
-    while isinstance(driver, (InjectedDriver, PedalDriver)) and "send_feedback" not in getattr(driver, "__dict__", ()):
-        driver = driver.inner
-    return type(driver).send_feedback is not Driver.send_feedback or "send_feedback" in getattr(driver, "__dict__", ())
 
 
 class Session:
@@ -266,7 +259,7 @@ class Session:
         lights.update(self.time_s, health, inputs, self.sink)
         held = self.task_tick.held
         held_key = None if held is None else (held.body_id, held.link_index)
-        build = functools.partial(self._build_feedback, self.time_s, lights.state("interface"),
+        build = functools.partial(build_feedback, self.robot, self.contacts, self.time_s, lights.state("interface"),
                                   lights.state("manipulator"), lights.fault, result, obs, cmd.gripper, held_key,
                                   estop, self.kinematics, self.contacts.points(held_key))
         if not takes_feedback(self.driver):  # (asked every tick: a driver's send_feedback may be replaced live)
@@ -277,19 +270,6 @@ class Session:
         except Exception as exc:  # a faulty driver never stops the loop
             self.gate.fault(exc)
         return feedback
-
-    def _build_feedback(self, time_s: float, interface: LightState, manipulator: LightState, fault: bool,
-                        result: SafetyResult, obs: Observation, gripper: Gripper, held: tuple[int, int] | None,
-                        estop: bool, kin: KinematicState, points: tuple[tuple, tuple]) -> Feedback:
-        """One tick's :class:`Feedback` from that tick's values (it reads nothing that changes later)."""
-        robot = self.robot
-        severity = result.severity if 0.0 <= result.severity <= 1.0 else 1.0
-        distance = tuple(np.minimum(obs.q - robot.lower, robot.upper - obs.q).tolist())  # [rad] to the nearer limit
-        touch = self.contacts.read(kin.pose.position, kin.pose.rotation, held, points)
-        return Feedback(time_s, interface, manipulator, result.limiter, severity, distance, obs.in_contact, gripper,
-                        held is not None, estop, fault, tuple(touch.wrench_world.tolist()),
-                        tuple(touch.wrench_tool.tolist()), tuple(map(tuple, kin.jacobian.tolist())),
-                        touch.grip_force_n)
 
     def _record(self, ctx: TickContext) -> None:
         """The tick's telemetry row: the loop's schema, the actuator's, the driver's inputs and counters."""
