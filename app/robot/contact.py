@@ -66,12 +66,18 @@ class ContactSensor:
         gripping = [p for p in arm_points if p[3] in self.finger_links and p[2] != arm_id and p[8] <= TOUCH_M]
         if not hand and not gripping:  # nothing touches the hand (most ticks): the same zeros, without the algebra
             return ContactReading(np.zeros(6), np.zeros(6), 0.0)
-        force, moment = np.zeros(3), np.zeros(3)
-        origin = np.asarray(tool_position, dtype=float)
+        fx = fy = fz = mx = my = mz = 0.0  # plain floats per point: numpy's element arithmetic, not its call cost
+        ox, oy, oz = (float(v) for v in tool_position)
         for p in hand:
-            f = p[9] * np.asarray(p[7]) + p[10] * np.asarray(p[11]) + p[12] * np.asarray(p[13])
-            force += f
-            moment += np.cross(np.asarray(p[5]) - origin, f)
+            (nx, ny, nz), (ax, ay, az), (bx, by, bz) = p[7], p[11], p[13]
+            normal, first, second = p[9], p[10], p[12]
+            f0 = normal * nx + first * ax + second * bx
+            f1 = normal * ny + first * ay + second * by
+            f2 = normal * nz + first * az + second * bz
+            r0, r1, r2 = p[5][0] - ox, p[5][1] - oy, p[5][2] - oz
+            fx, fy, fz = fx + f0, fy + f1, fz + f2
+            mx, my, mz = mx + (r1 * f2 - r2 * f1), my + (r2 * f0 - r0 * f2), mz + (r0 * f1 - r1 * f0)
+        force, moment = np.array([fx, fy, fz]), np.array([mx, my, mz])
         world = np.concatenate([force, moment])
         rot = np.asarray(tool_rotation, dtype=float)
         tool = np.concatenate([rot.T @ force, rot.T @ moment])
