@@ -87,17 +87,6 @@ def quat_about(axis: Sequence[float], angle_rad: float) -> tuple[float, float, f
     return (float(a[0] * s), float(a[1] * s), float(a[2] * s), math.cos(angle_rad / 2.0))
 
 
-def quat_matrices(quats: np.ndarray) -> np.ndarray:
-    """Rotation matrices (N, 3, 3) of xyzw unit quaternions (N, 4)."""
-    q = np.asarray(quats, dtype=float)
-    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    out = np.empty((q.shape[0], 3, 3))
-    out[:, 0, 0], out[:, 0, 1], out[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-    out[:, 1, 0], out[:, 1, 1], out[:, 1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-    out[:, 2, 0], out[:, 2, 1], out[:, 2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-    return out
-
-
 def transformed(shapes: Sequence[Shape], position: Sequence[float], quaternion: Sequence[float]) -> list[Shape]:
     """``shapes`` moved by the rigid transform (position [m], xyzw quaternion) into another frame."""
     x, y, z, w = quaternion
