@@ -72,16 +72,16 @@ class ScriptedDriver(Driver):
                 self.index += 1
             return OperatorCommand(timestamp_s=now_s, enable=False, gripper=self._gripper, source=self.name)
         target_rot = self._start_rotation if wp.rotation is None else wp.rotation
-        e_pos = wp.position - obs.tool_position  # (3,) [m]
-        e_rot = rotation_error(target_rot, obs.tool_rotation)  # (3,) [rad], world axes
-        if math.hypot(*e_pos.tolist()) <= wp.tolerance_m and math.hypot(*e_rot.tolist()) <= wp.tolerance_rad:
+        e_pos = (wp.position - obs.tool_position).tolist()  # (3,) [m]
+        e_rot = rotation_error(target_rot, obs.tool_rotation).tolist()  # (3,) [rad], world axes
+        if math.hypot(*e_pos) <= wp.tolerance_m and math.hypot(*e_rot) <= wp.tolerance_rad:
             if wp.gripper is not Gripper.HOLD:
                 self._gripper = wp.gripper
             self._dwell_until = now_s + wp.dwell_s
             return OperatorCommand(timestamp_s=now_s, enable=False, gripper=self._gripper, source=self.name)
         # plain floats (n = 6): cheaper than numpy here, and OperatorCommand takes a float tuple without a copy
-        stick = [v / self.config.full_stick_at_m for v in e_pos.tolist()]
-        stick += [v / self.config.full_stick_at_rad for v in e_rot.tolist()]
+        full_m, full_rad = self.config.full_stick_at_m, self.config.full_stick_at_rad
+        stick = [v / full_m for v in e_pos] + [v / full_rad for v in e_rot]
         peak = max(map(abs, stick))
         if peak > 1.0:
             stick = [v / peak for v in stick]
