@@ -180,12 +180,12 @@ class Sim:
         pybullet.setJointMotorControlArray(self.arm_id, self.full_ids, pybullet.TORQUE_CONTROL,
                                            forces=tau.tolist(), physicsClientId=self._cid)
 
-    def arm_contacts(self, ignore: set[int] | frozenset[int] = frozenset()) -> list[tuple[int, int, float]]:
-        """Contacts of the arm with other bodies now: (other body id, arm link index, normal force [N]).
+    def arm_touches(self, ignore: set[int] | frozenset[int] = frozenset()) -> bool:
+        """Whether the arm touches a body other than itself and those in ``ignore`` now (the loop's contact flag).
 
         Only points within 1 mm count (Bullet reports pairs up to its contact margin, ~2 cm, apart)."""
-        return [(p[2], p[3], p[9]) for p in self.arm_contact_points()
-                if p[2] != self.arm_id and p[2] not in ignore and p[8] <= 1e-3]
+        arm = self.arm_id
+        return any(p[2] != arm and p[2] not in ignore and p[8] <= 1e-3 for p in self.arm_contact_points())
 
     def arm_contact_points(self) -> tuple:
         """PyBullet's raw contact points with the arm as body A, queried once per physics step (shared by the

@@ -169,7 +169,7 @@ class Session:
 
     def _observe(self, safety: SafetyResult) -> Observation:
         kin, pose = self.kinematics, self.kinematics.pose
-        contact = bool(self.sim.arm_contacts(self.task_tick.ignore))
+        contact = self.sim.arm_touches(self.task_tick.ignore)
         return Observation(time_s=self.time_s, q=kin.q_true, qd=kin.qd_true, tool_position=pose.position,
                            tool_rotation=pose.rotation, gripper_opening_m=kin.finger_travel_m,
                            limiter=safety.limiter, severity=safety.severity, in_contact=contact)
