@@ -36,6 +36,8 @@ class ScriptedDriver(Driver):
         self._dwell_until: float | None = None
         self._gripper = Gripper.HOLD
         self._start_rotation: np.ndarray | None = None
+        self._health_at = -1  # the waypoint index _health describes
+        self._health = Health(HealthState.OK)
 
     @property
     def finished(self) -> bool:
@@ -52,7 +54,11 @@ class ScriptedDriver(Driver):
     def health(self) -> Health:
         if not self._connected:
             return Health(HealthState.DISCONNECTED, "not connected")
-        return Health(HealthState.OK, f"waypoint {min(self.index + 1, len(self.waypoints))}/{len(self.waypoints)}")
+        if self._health_at != self.index:  # asked every tick; it changes once a waypoint
+            self._health_at = self.index
+            self._health = Health(HealthState.OK, f"waypoint {min(self.index + 1, len(self.waypoints))}/"
+                                                  f"{len(self.waypoints)}")
+        return self._health
 
     def poll(self, now_s: float, obs: Observation | None) -> OperatorCommand | None:
         if not self._connected or obs is None or self.finished:
@@ -66,16 +72,16 @@ class ScriptedDriver(Driver):
                 self.index += 1
             return OperatorCommand(timestamp_s=now_s, enable=False, gripper=self._gripper, source=self.name)
         target_rot = self._start_rotation if wp.rotation is None else wp.rotation
-        e_pos = wp.position - obs.tool_position  # (3,) [m]
-        e_rot = rotation_error(target_rot, obs.tool_rotation)  # (3,) [rad], world axes
-        if math.hypot(*e_pos.tolist()) <= wp.tolerance_m and math.hypot(*e_rot.tolist()) <= wp.tolerance_rad:
+        e_pos = (wp.position - obs.tool_position).tolist()  # (3,) [m]
+        e_rot = rotation_error(target_rot, obs.tool_rotation).tolist()  # (3,) [rad], world axes
+        if math.hypot(*e_pos) <= wp.tolerance_m and math.hypot(*e_rot) <= wp.tolerance_rad:
             if wp.gripper is not Gripper.HOLD:
                 self._gripper = wp.gripper
             self._dwell_until = now_s + wp.dwell_s
             return OperatorCommand(timestamp_s=now_s, enable=False, gripper=self._gripper, source=self.name)
         # plain floats (n = 6): cheaper than numpy here, and OperatorCommand takes a float tuple without a copy
-        stick = [v / self.config.full_stick_at_m for v in e_pos.tolist()]
-        stick += [v / self.config.full_stick_at_rad for v in e_rot.tolist()]
+        full_m, full_rad = self.config.full_stick_at_m, self.config.full_stick_at_rad
+        stick = [v / full_m for v in e_pos] + [v / full_rad for v in e_rot]
         peak = max(map(abs, stick))
         if peak > 1.0:
             stick = [v / peak for v in stick]
