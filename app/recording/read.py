@@ -6,6 +6,7 @@ and the older one with one ``Scalars`` entity per series. Reader examples: docs/
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Collection
 from pathlib import Path
 
@@ -36,7 +37,9 @@ def read_series(rrd: Path, paths: Collection[str] | None = None) -> dict[str, tu
     check_recording(rrd)
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     try:
-        chunks = list(RrdReader(rrd).stream())
+        with warnings.catch_warnings():  # a live or killed session's file has no footer: read it whole
+            warnings.filterwarnings("ignore", message="RRD file has no footer")
+            chunks = list(RrdReader(rrd).stream())
     except Exception as exc:  # a torn stream (killed session) or a damaged file
         raise ConfigError(f"{rrd} cannot be read ({type(exc).__name__}: {str(exc)[:200]}); if its session was "
                           f"killed, mend it first with: python main.py repair '{rrd}'") from None

@@ -13,6 +13,7 @@ at close the final one (every series, the session's length).
 
 from __future__ import annotations
 
+import threading
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
@@ -41,7 +42,10 @@ __all__ = ["ARM_ENTITY", "JointKinematics", "Recorder", "default_blueprint"]
 ARM_ENTITY = "/arm/joint_transforms"  # /arm/joint_transforms/<joint>: one entity per joint
 SYNC_TIMEOUT_S = 0.05  # [s] wall time a periodic flush may wait for the file writer
 CRASH_WINDOW_S = 0.1  # [s] most simulated time a SIGKILL may lose
-CLOSE_TIMEOUT_S = 60.0  # [s] wall time the last flush may wait for the file writer
+CLOSE_TIMEOUT_S = 10.0  # [s] wall time the last flush may wait for the file writer (it has a block or two left)
+DEAD_WRITER_WAIT_S = 2.0  # [s] wall time a dead writer's disconnect is given
+STALL_LIMIT_S = 2.0  # [s] flush waits timing out in a row before the writer is taken for dead
+STALL_BLOCKS = 50  # blocks sent (3 s of simulated time) without the file growing: the writer is dead
 SCALARS_DESCRIPTOR = rr.Scalars.descriptor_scalars()
 LEVELS = {"info": rr.TextLogLevel.INFO, "warn": rr.TextLogLevel.WARN, "error": rr.TextLogLevel.ERROR}
 
@@ -96,6 +100,10 @@ class Recorder:
         self._sent_s = -np.inf  # [s] time of the last tick sent and flushed to the file
         self._writer_failed = False  # Rerun's file writer stopped (a full disk): no more syncing
         self._unsynced_from: float | None = None  # [s] first row handed to the file writer and not waited for
+        self._stalled_s = 0.0  # [s] wall time of the flush waits that timed out in a row
+        self._failure: str | None = None  # why the file writer is taken for dead
+        self._blocks_sent = 0
+        self._seen_size, self._blocks_at_growth = 0, 0  # the file's size [bytes] and blocks sent when it grew
         self._states = self.contents.states  # state-index entities, declared before the first tick
         self._state_now: dict[str, tuple[int, float]] = {}  # state entity -> (index, since [s])
         self.videos: VideoStreams | None = None  # camera encoders, from the first video frame on
@@ -135,13 +143,22 @@ class Recorder:
             self._sync(0.0)  # to the file writer now; waited for only when the crash window requires it
 
     def _sync(self, timeout_s: float) -> None:
-        """Flush what was sent to the file, waiting at most ``timeout_s`` [s] of wall time."""
+        """Flush what was sent to the file, waiting at most ``timeout_s`` [s] of wall time. Waits that time out
+        for ``STALL_LIMIT_S`` in a row count as a dead writer (Rerun's writer can die mid-flush and then never
+        answer)."""
         if self._writer_failed:
             return
         try:
             self.rec.flush(timeout_sec=timeout_s)
+            self._stalled_s = 0.0
         except RuntimeError as exc:  # not done yet (keep going); a dead writer is reported by the
-            self._writer_failed = "timed out" not in str(exc)  # session's output guard (sink.problem)
+            if "timed out" not in str(exc):  # session's output guard (sink.problem)
+                self._writer_failed, self._failure = True, str(exc)
+                return
+            self._stalled_s += timeout_s
+            if self._stalled_s >= STALL_LIMIT_S:
+                self._writer_failed = True
+                self._failure = f"the file writer wrote nothing for {self._stalled_s:.0f} s of waiting"
 
     def arm_pose(self, time_s: float, joint_values: np.ndarray) -> None:
         """Buffer the arm's joint values (chain [rad] then fingers [m]) at ``time_s`` [s] without telemetry,
@@ -303,19 +320,28 @@ class Recorder:
         batch = self._block.take()
         if batch is not None:
             self.rec.send_record_batch(batch)
+            self._blocks_sent += 1
         self._send_bands()
 
     def problem(self, timeout_s: float) -> str | None:
         """Why the file stopped being written (Rerun's file writer ends on a write error and only logs it), or
         None while it is healthy; waits at most ``timeout_s`` [s] (a busy writer is not a broken one)."""
-        try:
-            self.rec.flush(timeout_sec=timeout_s)
-        except RuntimeError as exc:
-            if "timed out" in str(exc):
-                return None
-            self._writer_failed = True
-            return f"Rerun's file writer failed ({exc}; its reason is logged above)"
-        return None
+        if self._failure is None:
+            try:
+                self.rec.flush(timeout_sec=timeout_s)
+            except RuntimeError as exc:
+                if "timed out" not in str(exc):
+                    self._writer_failed, self._failure = True, str(exc)
+        if self._failure is None:  # a writer that died mid-flush may answer nothing: the file stops growing
+            size = self.path.stat().st_size if self.path.exists() else 0
+            if size > self._seen_size:
+                self._seen_size, self._blocks_at_growth = size, self._blocks_sent
+            elif self._blocks_sent - self._blocks_at_growth >= STALL_BLOCKS:
+                self._writer_failed = True
+                self._failure = f"the file stopped growing: {STALL_BLOCKS} blocks sent since it last did"
+        if self._failure is None:
+            return None
+        return f"Rerun's file writer failed ({self._failure}; its reason is logged above)"
 
     def close(self) -> None:
         """Flush, send the final layout (every series, the session's length) and finish the file (writes
@@ -330,7 +356,21 @@ class Recorder:
             self.rec.flush(timeout_sec=1.0 if self._writer_failed else CLOSE_TIMEOUT_S)
         except RuntimeError as exc:
             if not self._writer_failed:
+                self._writer_failed, self._failure = True, str(exc)
                 raise OutputError(f"{self.path} could not be finished ({exc}); mend it with: python main.py "
                                   f"repair '{self.path}'") from None
         finally:
+            self._disconnect()
+
+    def _disconnect(self) -> None:
+        """Close the file. Rerun's disconnect can wait forever on a writer that died mid-flush (a full disk):
+        then it is left waiting on a daemon thread, and Rerun's exit handler (which would wait as well) is
+        dropped, so the session still ends and reports."""
+        if not self._writer_failed:
             self.rec.disconnect()
+            return
+        closer = threading.Thread(target=self.rec.disconnect, name="rerun-disconnect", daemon=True)
+        closer.start()
+        closer.join(DEAD_WRITER_WAIT_S)
+        if closer.is_alive():
+            rr.unregister_shutdown()
