@@ -13,7 +13,6 @@ at close the final one (every series, the session's length).
 
 from __future__ import annotations
 
-import threading
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,7 +23,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.components import ScalarBatch
 
-from app.core.errors import ConfigError, OutputError
+from app.core.errors import ConfigError
 from app.recording.arm import log_arm
 from app.recording.blueprint import default_blueprint, review_blueprint
 from app.recording.columns import ArmColumns, TelemetryBlock
@@ -33,6 +32,7 @@ from app.recording.series import StateSeries, legible, state_entity
 from app.recording.urdf_kinematics import JointKinematics
 from app.recording.video import VideoStreams
 from app.recording.world_shapes import shape_archetypes
+from app.recording.writer import FileWriter
 
 if TYPE_CHECKING:
     from worlds.primitives import Shape
@@ -42,10 +42,6 @@ __all__ = ["ARM_ENTITY", "JointKinematics", "Recorder", "default_blueprint"]
 ARM_ENTITY = "/arm/joint_transforms"  # /arm/joint_transforms/<joint>: one entity per joint
 SYNC_TIMEOUT_S = 0.05  # [s] wall time a periodic flush may wait for the file writer
 CRASH_WINDOW_S = 0.1  # [s] most simulated time a SIGKILL may lose
-CLOSE_TIMEOUT_S = 10.0  # [s] wall time the last flush may wait for the file writer (it has a block or two left)
-DEAD_WRITER_WAIT_S = 2.0  # [s] wall time a dead writer's disconnect is given
-STALL_LIMIT_S = 2.0  # [s] flush waits timing out in a row before the writer is taken for dead
-STALL_BLOCKS = 50  # blocks sent (3 s of simulated time) without the file growing: the writer is dead
 SCALARS_DESCRIPTOR = rr.Scalars.descriptor_scalars()
 LEVELS = {"info": rr.TextLogLevel.INFO, "warn": rr.TextLogLevel.WARN, "error": rr.TextLogLevel.ERROR}
 
@@ -98,12 +94,8 @@ class Recorder:
         self._bands: dict[str, list[tuple[float, np.ndarray]]] = defaultdict(list)  # state bands not yet sent
         self._last_s = -np.inf  # [s] time of the last tick kept
         self._sent_s = -np.inf  # [s] time of the last tick sent and flushed to the file
-        self._writer_failed = False  # Rerun's file writer stopped (a full disk): no more syncing
+        self.writer = FileWriter(self.rec, path)
         self._unsynced_from: float | None = None  # [s] first row handed to the file writer and not waited for
-        self._stalled_s = 0.0  # [s] wall time of the flush waits that timed out in a row
-        self._failure: str | None = None  # why the file writer is taken for dead
-        self._blocks_sent = 0
-        self._seen_size, self._blocks_at_growth = 0, 0  # the file's size [bytes] and blocks sent when it grew
         self._states = self.contents.states  # state-index entities, declared before the first tick
         self._state_now: dict[str, tuple[int, float]] = {}  # state entity -> (index, since [s])
         self.videos: VideoStreams | None = None  # camera encoders, from the first video frame on
@@ -121,7 +113,7 @@ class Recorder:
         self._ticks_seen += 1
         since = self._unsynced_from  # the first row not known to be in the file
         if since is not None and time_s - since >= CRASH_WINDOW_S - (time_s - self._last_s) - 1e-9:
-            self._sync(SYNC_TIMEOUT_S)  # the block sent a few ticks ago reaches the file (mostly it has by now)
+            self.writer.sync(SYNC_TIMEOUT_S)  # the block sent a few ticks ago reaches the file (mostly it has by now)
             self._unsynced_from = None
         for key in self._states.keys() & values.keys():  # every tick, thinned or not: changes are rare
             self._state_change(key, time_s, int(values[key][0]))
@@ -140,25 +132,7 @@ class Recorder:
             if self._unsynced_from is None:
                 self._unsynced_from = self._block.start_s
             self.flush()
-            self._sync(0.0)  # to the file writer now; waited for only when the crash window requires it
-
-    def _sync(self, timeout_s: float) -> None:
-        """Flush what was sent to the file, waiting at most ``timeout_s`` [s] of wall time. Waits that time out
-        for ``STALL_LIMIT_S`` in a row count as a dead writer (Rerun's writer can die mid-flush and then never
-        answer)."""
-        if self._writer_failed:
-            return
-        try:
-            self.rec.flush(timeout_sec=timeout_s)
-            self._stalled_s = 0.0
-        except RuntimeError as exc:  # not done yet (keep going); a dead writer is reported by the
-            if "timed out" not in str(exc):  # session's output guard (sink.problem)
-                self._writer_failed, self._failure = True, str(exc)
-                return
-            self._stalled_s += timeout_s
-            if self._stalled_s >= STALL_LIMIT_S:
-                self._writer_failed = True
-                self._failure = f"the file writer wrote nothing for {self._stalled_s:.0f} s of waiting"
+            self.writer.sync(0.0)  # to the file writer now; waited for only when the crash window requires it
 
     def arm_pose(self, time_s: float, joint_values: np.ndarray) -> None:
         """Buffer the arm's joint values (chain [rad] then fingers [m]) at ``time_s`` [s] without telemetry,
@@ -320,57 +294,20 @@ class Recorder:
         batch = self._block.take()
         if batch is not None:
             self.rec.send_record_batch(batch)
-            self._blocks_sent += 1
+            self.writer.sent_block()
         self._send_bands()
 
     def problem(self, timeout_s: float) -> str | None:
-        """Why the file stopped being written (Rerun's file writer ends on a write error and only logs it), or
-        None while it is healthy; waits at most ``timeout_s`` [s] (a busy writer is not a broken one)."""
-        if self._failure is None:
-            try:
-                self.rec.flush(timeout_sec=timeout_s)
-            except RuntimeError as exc:
-                if "timed out" not in str(exc):
-                    self._writer_failed, self._failure = True, str(exc)
-        if self._failure is None:  # a writer that died mid-flush may answer nothing: the file stops growing
-            size = self.path.stat().st_size if self.path.exists() else 0
-            if size > self._seen_size:
-                self._seen_size, self._blocks_at_growth = size, self._blocks_sent
-            elif self._blocks_sent - self._blocks_at_growth >= STALL_BLOCKS:
-                self._writer_failed = True
-                self._failure = f"the file stopped growing: {STALL_BLOCKS} blocks sent since it last did"
-        if self._failure is None:
-            return None
-        return f"Rerun's file writer failed ({self._failure}; its reason is logged above)"
+        """Why the file stopped being written, or None while it is healthy (:meth:`FileWriter.problem`)."""
+        return self.writer.problem(timeout_s)
 
     def close(self) -> None:
-        """Flush, send the final layout (every series, the session's length) and finish the file (writes
-        Rerun's footer)."""
+        """Flush, send the final layout (every series, the session's length) and finish the file (with its footer
+        when ``write_footer``; :meth:`FileWriter.finish`)."""
         self._end_states()
         self.flush()
         if self.videos is not None:
             self.videos.close()  # the encoders' last frames
         if self.contents.framing is not None:
             self._send_layout(self.review_content(duration_s=self._last_s))
-        try:  # a writer that died (a full disk) never finishes: the output guard has reported it already
-            self.rec.flush(timeout_sec=1.0 if self._writer_failed else CLOSE_TIMEOUT_S)
-        except RuntimeError as exc:
-            if not self._writer_failed:
-                self._writer_failed, self._failure = True, str(exc)
-                raise OutputError(f"{self.path} could not be finished ({exc}); mend it with: python main.py "
-                                  f"repair '{self.path}'") from None
-        finally:
-            self._disconnect()
-
-    def _disconnect(self) -> None:
-        """Close the file. Rerun's disconnect can wait forever on a writer that died mid-flush (a full disk):
-        then it is left waiting on a daemon thread, and Rerun's exit handler (which would wait as well) is
-        dropped, so the session still ends and reports."""
-        if not self._writer_failed:
-            self.rec.disconnect()
-            return
-        closer = threading.Thread(target=self.rec.disconnect, name="rerun-disconnect", daemon=True)
-        closer.start()
-        closer.join(DEAD_WRITER_WAIT_S)
-        if closer.is_alive():
-            rr.unregister_shutdown()
+        self.writer.finish()
