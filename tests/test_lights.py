@@ -197,3 +197,28 @@ def test_console_shows_both_lights_and_the_camera_view() -> None:
                          for yy in range(20, TILE[1], 16)])
         assert tile.std() > 10  # the head camera's picture, not an empty tile
         assert console.redraws == 3
+
+
+def test_a_recorded_video_cameras_console_tile_is_the_rendered_picture(tmp_path) -> None:
+    from app.operator.cameras import CameraHook, CameraSettings
+    from app.operator.cameras.render import LoopRenderer
+    from app.operator.console import ConsoleHook
+    from app.operator.console_window import TILE
+
+    cams = CameraHook(CameraSettings(("head",), render_in="loop"), renderer_factory=lambda: LoopRenderer("tiny"))
+    console = ConsoleHook(cams, refresh_hz=1000.0)
+    cfg = SessionConfig(actuators="ideal", duration_s=None, headless=False, record_path=tmp_path / "v.rrd")
+    with Session(cfg, driver=Panel(), hooks=[cams, console]) as session:
+        for _ in range(3):
+            session.tick()
+        rgb, _ = cams.latest_rgb["head"]  # recorded as video: the render sent RGB beside the JPEG
+        assert rgb.shape == (TILE[1], TILE[0], 3)
+        import pygame
+
+        w, h = console.layout.tile
+        scaled = pygame.transform.smoothscale(pygame.image.frombuffer(rgb.tobytes(), TILE, "RGB"), (w, h))
+        x0 = console.layout.tiles_x  # the camera tiles' left edge
+        points = [(x, y) for x in range(40, w, 37) for y in range(60, h, 29)]
+        shown = np.array([tuple(console.screen.get_at((x0 + x, y)))[:3] for x, y in points])
+        drawn = np.array([tuple(scaled.get_at((x, y)))[:3] for x, y in points])
+        assert np.array_equal(shown, drawn)  # the exact pixels: no JPEG round trip

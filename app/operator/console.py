@@ -142,8 +142,12 @@ class ConsoleHook(SessionHook, TextPainter):
             jpeg, t = shown
             cached = self._tiles.get(name)
             if cached is None or cached[0] != t:  # decode only frames not drawn yet
-                bgr = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)  # (H, W, 3) uint8
-                surf = pg.image.frombuffer(bgr.tobytes(), (bgr.shape[1], bgr.shape[0]), "BGR")
+                rgb = self.cameras.latest_rgb.get(name)
+                if rgb is not None and rgb[1] == t:  # the render sent RGB too (recorded as video): no decode
+                    surf = pg.image.frombuffer(rgb[0].tobytes(), (rgb[0].shape[1], rgb[0].shape[0]), "RGB")
+                else:
+                    bgr = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)  # (H, W, 3) uint8
+                    surf = pg.image.frombuffer(bgr.tobytes(), (bgr.shape[1], bgr.shape[0]), "BGR")
                 cached = (t, pg.transform.smoothscale(surf, size) if surf.get_size() != size else surf)
                 self._tiles[name] = cached
             self.screen.blit(cached[1], rect)

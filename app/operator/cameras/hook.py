@@ -125,6 +125,7 @@ class CameraHook(SessionHook):
         self.frames = {n: 0 for n in settings.names}  # images returned by the renderers, per camera
         self.dropped = 0
         self.latest: dict[str, tuple[bytes, float]] = {}  # shown to the operator: JPEG, capture time [s]
+        self.latest_rgb: dict[str, tuple[np.ndarray, float]] = {}  # the same frames as RGB where the render sent it
         self.views: dict[str, CameraView] = {}  # each camera as last captured
         self.channels: list[_Channel] = []
         self.backend = ""
@@ -231,6 +232,7 @@ class CameraHook(SessionHook):
             self._arrived = [f for f in self._arrived if f.time_s + delay > now_s + 1e-9]
         for frame in sorted(due, key=lambda f: f.time_s):
             self.latest.update({n: (jpeg, frame.time_s) for n, jpeg in frame.images.items()})
+            self.latest_rgb.update({n: (rgb, frame.time_s) for n, rgb in frame.rgb.items()})
             if not self.headless:
                 self._latency.append(now_s - frame.time_s)
                 self._shown_s = max(self._shown_s, frame.time_s)
