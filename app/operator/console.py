@@ -22,8 +22,6 @@ session cleanly (``request_stop``). Headless sessions build no console: the same
 
 from __future__ import annotations
 
-import os
-
 import cv2
 import numpy as np
 
@@ -42,6 +40,7 @@ from app.operator.console_window import (
     WARN,
     ConsoleLayout,
     TextPainter,
+    open_pygame,
 )
 from app.operator.stereo_view import StereoView
 from app.session.context import SessionInfo, TickContext
@@ -73,14 +72,7 @@ class ConsoleHook(SessionHook, TextPainter):
         self._pg = None
 
     def on_start(self, info: SessionInfo) -> None:
-        if os.environ.get("SDL_VIDEODRIVER") != "dummy" and not (os.environ.get("DISPLAY")
-                                                                  or os.environ.get("WAYLAND_DISPLAY")):
-            raise ConfigError("the operator console needs a display; run with --headless (no console) or --no-console")
-        import pygame
-
-        pygame.display.init()
-        pygame.font.init()
-        self._pg = pygame
+        self._pg = pygame = open_pygame()
         n_cams = len(self.cameras.settings.names) if self.cameras is not None else 0
         console = info.console
         self.layout = ConsoleLayout.fit(n_cams, len(info.joint_names), strip=console.attach_surface is not None)

@@ -23,6 +23,19 @@ STATUS_W, BARS_W = 380, 340  # [px] the status column (lights, command, limiter,
 LINE_H, ROW_H = 24, 18  # [px] a status line, a joint bar row
 
 
+def open_pygame() -> object:
+    """pygame with its display and fonts up, for a console window; ConfigError (with the flags to use) when
+    there is no display (SDL's dummy driver counts as one)."""
+    if os.environ.get("SDL_VIDEODRIVER") != "dummy" and not (os.environ.get("DISPLAY")
+                                                              or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError("the operator console needs a display; run with --headless (no console) or --no-console")
+    import pygame
+
+    pygame.display.init()
+    pygame.font.init()
+    return pygame
+
+
 @dataclass(frozen=True)
 class ConsoleLayout:
     """Where everything sits [px]: camera tiles across the whole width (4:3, as large as the width allows up to
@@ -149,14 +162,7 @@ class ConsoleWindow(TextPainter):
                  caption: str = "hmm teleop: operator console") -> None:
         if not 0 < warn_fraction < 0.5:
             raise ConfigError(f"console: need 0 < warn_fraction < 0.5, got {warn_fraction}")
-        if os.environ.get("SDL_VIDEODRIVER") != "dummy" and not (os.environ.get("DISPLAY")
-                                                                  or os.environ.get("WAYLAND_DISPLAY")):
-            raise ConfigError("the operator console needs a display; run with --headless (no console) or --no-console")
-        import pygame
-
-        pygame.display.init()
-        pygame.font.init()
-        self._pg = pygame
+        self._pg = pygame = open_pygame()
         self.camera_names, self.joint_names, self.lower, self.upper = cameras, joint_names, lower, upper
         self.warn_fraction = warn_fraction
         self.layout = ConsoleLayout.fit(len(cameras), len(joint_names), strip=attach_surface is not None)

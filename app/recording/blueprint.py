@@ -20,7 +20,7 @@ from rerun.blueprint.encodings import ComponentSourceKind, TextLogColumn, Timeli
 
 from app.core.errors import ConfigError
 from app.recording.arm import WORLD_FRAME
-from app.recording.columns import split
+from app.recording.columns import SCALARS, split
 from app.recording.content import ReviewContent
 from app.recording.series import FIXED, LATENCY, state_entity, unit_of
 
@@ -40,7 +40,6 @@ PLAIN_TABS = (  # tab -> the standard panels it shows, in order (absent series a
 TWISTS = ("/telemetry/command/twist", "/telemetry/tool/twist")
 POSE = "/telemetry/tool/pose"
 STATES = "/telemetry/states/"  # state bands: Scalars entities of their own (app.recording.series.state_entity)
-SCALARS = "Scalars:scalars"  # the SeriesLines visualizer's input, mapped onto each series' component
 
 
 class _Panels:

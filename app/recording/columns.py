@@ -20,6 +20,7 @@ from app.core.errors import ConfigError
 from app.recording.urdf_kinematics import JointKinematics
 
 ARCHETYPE = "series"  # the custom archetype of every series component
+SCALARS = "Scalars:scalars"  # Rerun's own scalar component: the SeriesLines input, the older layout's series
 TIMELINE = "sim_time"
 _TIME_FIELD = pa.field(TIMELINE, pa.duration("ns"), metadata={"rerun:index_name": TIMELINE, "rerun:kind": "index"})
 
@@ -90,9 +91,11 @@ class TelemetryBlock:
     Args:
         capacity: most ticks a block holds (the recorder sends it before it fills).
         arm: the arm's joint transforms, written for every row from its joint values (None: no arm).
+        widths: where the values per row of every series seen are kept (default: a new dict); the recorder
+            passes its layout's, so the series are found once.
     """
 
-    def __init__(self, capacity: int, arm: ArmColumns | None = None) -> None:
+    def __init__(self, capacity: int, arm: ArmColumns | None = None, widths: dict[str, int] | None = None) -> None:
         if capacity < 1:
             raise ConfigError(f"a telemetry block needs room for at least one tick, got {capacity}")
         self.capacity = capacity
@@ -101,7 +104,7 @@ class TelemetryBlock:
         self._times_s: list[float] = []
         self._rows: list[Mapping[str, np.ndarray]] = []
         self._poses: list[Mapping[str, Sequence[float]]] = []
-        self.widths: dict[str, int] = {}  # values per row of every series seen
+        self.widths: dict[str, int] = {} if widths is None else widths  # values per row of every series seen
         self._fields: dict[str, pa.Field] = {}
         self._schemas: dict[tuple[str, ...], pa.Schema] = {}
 

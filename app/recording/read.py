@@ -13,9 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from app.core.errors import ConfigError
-from app.recording.columns import TIMELINE, join
-
-SCALARS = "Scalars:scalars"  # the older layout's component (and the state bands')
+from app.recording.columns import SCALARS, TIMELINE, join
 
 
 def _rows(column: object) -> tuple[np.ndarray, np.ndarray]:

@@ -89,7 +89,7 @@ class Recorder:
         arm = ArmColumns(self._kinematics, self._animated, ARM_ENTITY)
         for entity, fields in arm.static():
             self.rec.log(entity, rr.Transform3D.from_fields(**fields), static=True)
-        self._block = TelemetryBlock(flush_every, arm)
+        self._block = TelemetryBlock(flush_every, arm, self.contents.widths)  # the layout's widths, filled by it
         self._poses: dict[float, dict[str, tuple[float, ...]]] = {}  # time [s] -> moving bodies' poses not yet kept
         self._bands: dict[str, list[tuple[float, np.ndarray]]] = defaultdict(list)  # state bands not yet sent
         self._last_s = -np.inf  # [s] time of the last tick kept
@@ -120,9 +120,6 @@ class Recorder:
         if (self._ticks_seen - 1) % self.record_every:
             return
         self.contents.add_peaks(values)
-        widths = self.contents.widths
-        for key in values.keys() - widths.keys():
-            widths[key] = len(values[key])
         self._add(time_s, joint_values, values)
         if self.contents.framing is None:
             self._send_layout(self.review_content(joint_values))
@@ -142,9 +139,11 @@ class Recorder:
     def _add(self, time_s: float, joint_values: np.ndarray | None, values: dict[str, np.ndarray]) -> None:
         """Write a row at ``time_s`` [s] with the body poses given for that time (poses given for an earlier time
         get rows of their own first)."""
-        for t in [t for t in self._poses if t != time_s]:
-            self._block.add(t, None, {}, self._poses.pop(t))
-        self._block.add(time_s, joint_values, values, self._poses.pop(time_s, None))
+        poses = self._poses
+        if poses and (len(poses) > 1 or time_s not in poses):  # rare: poses given outside a tick (the start)
+            for t in [t for t in poses if t != time_s]:
+                self._block.add(t, None, {}, poses.pop(t))
+        self._block.add(time_s, joint_values, values, poses.pop(time_s, None) if poses else None)
 
     def _state_change(self, key: str, time_s: float, index: int) -> None:
         """Record the bands of the state index ``key`` (:func:`~app.recording.series.state_entity`) where it
