@@ -76,6 +76,20 @@ class Watcher:
             time.sleep(0.01)
         return self.wait_for("a state", lambda s: True)
 
+    def hold_until(self, what: str, ok: Callable[[StateMessage], bool], timeout_s: float = 10.0) -> StateMessage:
+        """Keep the dead-man pressed (100 Hz) until a state satisfies ``ok``: a loaded machine may publish a state
+        from before the first command of the press arrived, so one sample is not the answer."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            self.send(True)
+            box = self.link.drain()
+            if box.state is not None:
+                self.state = box.state
+                if ok(box.state):
+                    return box.state
+            time.sleep(0.01)
+        raise AssertionError(f"timed out waiting for {what}; last state: {self.state}")
+
     def close(self) -> None:
         if self.state is not None and self.state.holder == self.link.station:
             self.link.control(False)  # leave as a station does: releasing control, not lost
@@ -137,8 +151,9 @@ def test_a_killed_station_stops_motion_at_once_the_next_needs_a_fresh_press_and_
         held = watcher.hold(True, 0.5)  # the dead-man still "held" from before: no motion
         assert held.holder == "watcher" and not held.enable and not held.armed and held.health == "fault"
         watcher.hold(False, 0.1)
-        moving = watcher.hold(True, 0.3)  # a fresh press
-        assert moving.enable and moving.armed and moving.health == "ok"
+        moving = watcher.hold_until("a fresh press to move the arm",  # a fresh press
+                                    lambda s: s.enable and s.armed and s.health == "ok")
+        assert moving.holder == "watcher"
     finally:
         watcher.close()
         _finish(station, 5)
