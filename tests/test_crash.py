@@ -1,9 +1,12 @@
-"""Recordings survive crashes: a SIGKILLed headless run loses at most 0.1 s of simulated data once repaired,
-and SIGTERM ends a session cleanly (metrics file written, recording verifies as it is)."""
+"""Recordings survive crashes: a SIGKILLed headless run loses at most 0.1 s of simulated data once repaired
+(its recorder process writes what it was sent), killing its recorder process with it at most 0.5 s, and SIGTERM
+ends a session cleanly (metrics file written, recording verifies as it is)."""
 
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -39,10 +42,10 @@ def _last_tick_s(log: Path) -> float:
     return json.loads(lines[-1])["t"] if len(lines) > 1 else -1.0
 
 
-def _start(tmp_path: Path, until_s: float) -> tuple[subprocess.Popen, Path, Path]:
+def _start(tmp_path: Path, until_s: float, new_group: bool = False) -> tuple[subprocess.Popen, Path, Path]:
     rrd, metrics = tmp_path / "run.rrd", tmp_path / "metrics.json"
     proc = subprocess.Popen([sys.executable, "-c", RUNNER, str(rrd), str(metrics)], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=new_group)
     log = rrd.with_suffix(".commands.jsonl")
     deadline = time.monotonic() + 120
     while not (log.exists() and _last_tick_s(log) >= until_s):
@@ -58,18 +61,46 @@ def _end_s(rrd: Path) -> float:
     return float(read_series(rrd, ("/telemetry/joints/q",))["/telemetry/joints/q"][0].max())
 
 
-def test_kill_9_then_repair_loses_at_most_a_tenth_of_a_second(tmp_path) -> None:
-    proc, rrd, _ = _start(tmp_path, until_s=2.0)
-    time.sleep(0.5)
-    proc.kill()  # SIGKILL
-    proc.wait(30)
-    killed_at = _last_tick_s(rrd.with_suffix(".commands.jsonl")) + 0.01  # end of the last tick it finished
+def _settled(path: Path, timeout_s: float = 20.0) -> None:
+    """Wait until ``path`` stopped growing (the recorder process finishes the file after the loop's death)."""
+    size, still_since = -1, time.monotonic()
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() - still_since < 1.0:
+        assert time.monotonic() < deadline, f"{path} kept growing"
+        now = path.stat().st_size
+        if now != size:
+            size, still_since = now, time.monotonic()
+        time.sleep(0.05)
+
+
+def _repaired_end_s(tmp_path: Path, rrd: Path) -> float:
     assert not verify(rrd)[0]  # no footer: Rerun rejects the raw file
     repaired = tmp_path / "repaired.rrd"
     assert repair_main([str(rrd), "-o", str(repaired)]) == 0
     assert verify(repaired)[0]
-    end = _end_s(repaired)
+    return _end_s(repaired)
+
+
+def test_kill_9_then_repair_loses_at_most_a_tenth_of_a_second(tmp_path) -> None:
+    proc, rrd, _ = _start(tmp_path, until_s=2.0)
+    time.sleep(0.5)
+    proc.kill()  # SIGKILL of the loop's process: its recorder process writes what it was sent, then ends
+    proc.wait(30)
+    killed_at = _last_tick_s(rrd.with_suffix(".commands.jsonl")) + 0.01  # end of the last tick it finished
+    _settled(rrd)
+    end = _repaired_end_s(tmp_path, rrd)
     assert killed_at - 0.1 - 1e-9 <= end <= killed_at + 1e-9, (end, killed_at)
+
+
+def test_killing_the_loop_and_its_recorder_together_loses_at_most_half_a_second(tmp_path) -> None:
+    proc, rrd, _ = _start(tmp_path, until_s=2.0, new_group=True)
+    time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGKILL)  # the whole process group, the recorder process with it
+    proc.wait(30)
+    killed_at = _last_tick_s(rrd.with_suffix(".commands.jsonl")) + 0.01
+    _settled(rrd)
+    end = _repaired_end_s(tmp_path, rrd)
+    assert killed_at - 0.5 - 1e-9 <= end <= killed_at + 1e-9, (end, killed_at)
 
 
 def test_sigterm_ends_the_session_cleanly(tmp_path) -> None:

@@ -74,6 +74,8 @@ class RecordingConfig(Settings):
     commands_out: Path | None = setting(None, "--commands-out", "write the operator command stream here (default "
                                         "with --record: REC.commands.jsonl)")
     viewer: bool = setting(False, "--viewer", "also stream the session to a live Rerun viewer")
+    in_loop: bool = setting(False, "--record-in-loop", "write the recording in the loop's own process (default: "
+                            "a recorder process of its own, so the loop does not pay for it)")
     overwrite: bool = setting(False, "--overwrite", "replace an existing --record file and its command log "
                               "(default: refuse to)")
 

@@ -1,7 +1,7 @@
 """``python main.py review FILE``: open a recording in the Rerun viewer, or print the command without a display.
 
-Also :class:`ReviewHook`, which gives every recording its review layout (the blueprint of
-``app.recording.recorder.default_blueprint`` with this session's cameras) and the tool path in the 3D view.
+Also :class:`ReviewHook`, which gives every recording its review layout (the default blueprint
+with this session's cameras) and the tool path in the 3D view.
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 
 from app.core.errors import ConfigError
-from app.recording.recorder import default_blueprint
 from app.recording.repair import rerun_cli
 from app.session.context import SessionInfo, TickContext
 from app.session.hooks import SessionHook
@@ -38,7 +37,7 @@ class ReviewHook(SessionHook):
         self._sink: TelemetrySink = info.sink
         if self.viewer:
             info.sink.live_viewer(rerun_cli())
-        info.sink.layout(default_blueprint(self.cameras))
+        info.sink.camera_layout(self.cameras)
         if self.record_hz is not None:
             info.sink.set_rate(self.record_hz, info.cfg.loop_hz)
         self._points = [info.observation.tool_position.copy()]

@@ -46,6 +46,16 @@ SCALARS_DESCRIPTOR = rr.Scalars.descriptor_scalars()
 LEVELS = {"info": rr.TextLogLevel.INFO, "warn": rr.TextLogLevel.WARN, "error": rr.TextLogLevel.ERROR}
 
 
+def record_every(record_hz: float, loop_hz: float) -> int:
+    """Ticks per recorded row for ``--record-hz`` ``record_hz`` [Hz] at the loop rate ``loop_hz`` [Hz]; a
+    ConfigError unless it divides the loop rate."""
+    ratio = loop_hz / record_hz if record_hz > 0 else 0.0
+    if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+        raise ConfigError(f"--record-hz {record_hz:g} must divide the loop rate {loop_hz:g} Hz "
+                          "(e.g. 100, 50, 25, 20 or 10 at 100 Hz)")
+    return round(ratio)
+
+
 class Recorder:
     """Writes one .rrd file.
 
@@ -59,6 +69,8 @@ class Recorder:
             writer at once and waited for only once its first row is ``CRASH_WINDOW_S`` old (0.1 s), so a killed
             session loses under 0.1 s and the writer has a few ticks to finish (a waited flush costs ~0.6 ms
             of thread hand-offs in Rerun, much more on a loaded machine).
+        crash_window_s: most simulated time [s] of rows not yet known to be in the file (what a SIGKILL of
+            this process may lose; default ``CRASH_WINDOW_S``).
         write_footer: end the file with Rerun's footer, an index of every chunk. Rerun keeps that index in
             memory while recording (~3 KB per chunk, ~12 chunks per 0.06 s block: RSS grows ~35 MB per simulated
             minute), so sessions that compact their recording at the end (compaction writes the footer) leave it
@@ -67,9 +79,10 @@ class Recorder:
 
     def __init__(self, path: Path, urdf_path: Path, joint_names: list[str], finger_joints: list[str],
                  flush_every: int = 20, application_id: str = "hmm_teleop", flush_interval_s: float = 0.06,
-                 write_footer: bool = True) -> None:
+                 write_footer: bool = True, crash_window_s: float = CRASH_WINDOW_S) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.path = path
+        self.crash_window_s = crash_window_s
         # Rerun's batcher would hold chunks for up to 200 ms of wall time (seconds of simulated time in a fast
         # headless run); ours are already blocks of ticks, so hand them to the file sink within 8 ms
         self.rec = rr.RecordingStream(application_id, batcher_config=rr.ChunkBatcherConfig.LOW_LATENCY())
@@ -112,7 +125,7 @@ class Recorder:
         """
         self._ticks_seen += 1
         since = self._unsynced_from  # the first row not known to be in the file
-        if since is not None and time_s - since >= CRASH_WINDOW_S - (time_s - self._last_s) - 1e-9:
+        if since is not None and time_s - since >= self.crash_window_s - (time_s - self._last_s) - 1e-9:
             self.writer.sync(SYNC_TIMEOUT_S)  # the block sent a few ticks ago reaches the file (mostly it has by now)
             self._unsynced_from = None
         for key in self._states.keys() & values.keys():  # every tick, thinned or not: changes are rare
@@ -182,11 +195,7 @@ class Recorder:
     def set_rate(self, record_hz: float, loop_hz: float) -> None:
         """Record the per-tick telemetry and the arm's animation at ``record_hz`` [Hz] instead of every tick
         (``--record-hz``: smaller files; events, images and lights changes are still logged as they happen)."""
-        ratio = loop_hz / record_hz if record_hz > 0 else 0.0
-        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
-            raise ConfigError(f"--record-hz {record_hz:g} must divide the loop rate {loop_hz:g} Hz "
-                              "(e.g. 100, 50, 25, 20 or 10 at 100 Hz)")
-        self.record_every = round(ratio)
+        self.record_every = record_every(record_hz, loop_hz)
 
     def state_series(self, path: str, names: Sequence[str], colours: Sequence[tuple[int, int, int]]) -> None:
         """Declare that the scalar at ``path`` is an index into the states ``names`` (with ``colours``): its
@@ -252,6 +261,10 @@ class Recorder:
     def layout(self, blueprint: rrb.Blueprint) -> None:
         """Replace the recording's saved layout (e.g. once the session knows its cameras)."""
         self.rec.send_blueprint(blueprint, make_active=True, make_default=True)
+
+    def camera_layout(self, cameras: Sequence[str]) -> None:
+        """Replace the saved layout with the default one showing the cameras named ``cameras``."""
+        self.layout(default_blueprint(tuple(cameras)))
 
     def review_content(self, joint_values: np.ndarray | None = None, duration_s: float | None = None) -> ReviewContent:
         """What the recording holds so far, for the layout (:meth:`ContentTracker.content`)."""

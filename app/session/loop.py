@@ -25,6 +25,7 @@ from app.core.config import SessionConfig
 from app.core.errors import CommandError, OutputError
 from app.core.feedback import Feedback
 from app.core.observation import Observation
+from app.recording.process import RecorderProcess
 from app.recording.recorder import Recorder
 from app.robot.contact import ContactSensor
 from app.robot.physics import Sim
@@ -120,7 +121,8 @@ class Session:
         self.output_error: str | None = None  # why an output stopped being writable (the run ended there)
         if self._recording:
             # a recording that is compacted at the end gets its footer (index) then: Rerun would hold it in memory
-            self.sink = RecordingSink(Recorder(cfg.record_path, robot.urdf_path, robot.joint_names,
+            recorder = Recorder if cfg.recording.in_loop else RecorderProcess
+            self.sink = RecordingSink(recorder(cfg.record_path, robot.urdf_path, robot.joint_names,
                                                list(self.sim.finger_names), write_footer=not cfg.recording.compact))
         self.time_s = 0.0
         self._tick = 0

@@ -15,6 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
+from app.recording.process import RecorderProcess
 from app.recording.recorder import Recorder
 from worlds.primitives import Shape
 
@@ -68,8 +69,8 @@ class TelemetrySink(Protocol):
         """Declare the scalar at ``path`` an index into the named, coloured states ``names``."""
         ...
 
-    def layout(self, blueprint: object) -> None:
-        """Replace the recording's review layout (a Rerun blueprint)."""
+    def camera_layout(self, cameras: Sequence[str]) -> None:
+        """Replace the recording's review layout with the default one showing the cameras ``cameras``."""
 
     def set_rate(self, record_hz: float, loop_hz: float) -> None:
         """Keep the per-tick rows at ``record_hz`` [Hz] instead of every tick of ``loop_hz`` [Hz]."""
@@ -113,7 +114,7 @@ class NullSink:
                   quaternion: Sequence[float]) -> None:
         return None
 
-    def layout(self, blueprint: object) -> None:
+    def camera_layout(self, cameras: Sequence[str]) -> None:
         return None
 
     def set_rate(self, record_hz: float, loop_hz: float) -> None:
@@ -145,10 +146,11 @@ class NullSink:
 
 
 class RecordingSink:
-    """A sink writing into ``recorder``; each method forwards to the Recorder method of the same name, and
-    :meth:`end_tick` writes the scalars gathered since the last tick as one row with the arm's joint values."""
+    """A sink writing into ``recorder`` (a Recorder, or a :class:`~app.recording.process.RecorderProcess` running
+    one in its own process); each method forwards to the Recorder method of the same name, and :meth:`end_tick`
+    writes the scalars gathered since the last tick as one row with the arm's joint values."""
 
-    def __init__(self, recorder: Recorder) -> None:
+    def __init__(self, recorder: Recorder | RecorderProcess) -> None:
         self.recorder = recorder
         self._row: dict[str, np.ndarray] = {}
 
@@ -193,8 +195,8 @@ class RecordingSink:
                   quaternion: Sequence[float]) -> None:
         self.recorder.body_pose(path, time_s, position, quaternion)
 
-    def layout(self, blueprint: object) -> None:
-        self.recorder.layout(blueprint)
+    def camera_layout(self, cameras: Sequence[str]) -> None:
+        self.recorder.camera_layout(cameras)
 
     def set_rate(self, record_hz: float, loop_hz: float) -> None:
         self.recorder.set_rate(record_hz, loop_hz)

@@ -1,0 +1,329 @@
+"""The recorder in a process of its own: the loop's process only queues its calls and sends them once per tick.
+
+:class:`RecorderProcess` has the :class:`~app.recording.recorder.Recorder` methods a session uses. Each call is
+kept in order and the tick's calls go to the recorder process in one message with the tick's row (its series
+flattened into one array), so the loop pays ~20 us a tick instead of the Recorder's few hundred (Arrow blocks,
+Rerun's chunking, video encoding and the file writer run on the other core). The recorder process writes the same
+file a Recorder in the loop would; it ignores Ctrl-C, SIGTERM and SIGHUP and ends when told to or when the
+loop's process is gone: then it writes everything it received (so a killed loop loses only the tick it was in)
+and finishes the file. Errors come back: a call the Recorder refused is raised at the next tick, the writer's
+health is asked for in the background (:meth:`problem`).
+
+Processes come from a fork server (one per loop process, started at the first recording; the recorder's
+imports are preloaded there, so a recording starts in milliseconds) where the platform has one, else spawned.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import pickle
+import queue
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from multiprocessing.connection import Connection
+from pathlib import Path
+
+import numpy as np
+
+from app.core.errors import ConfigError, OutputError
+from app.recording.recorder import Recorder, record_every
+from app.recording.writer import CLOSE_TIMEOUT_S, DEAD_WRITER_WAIT_S
+
+SEND_INTERVAL_S = 0.04  # [s] most simulated time the loop's process keeps ticks before it sends them
+MAX_LAG_S = 0.25  # [s] most simulated time the loop may run ahead of what the recorder process has taken in
+START_LAG_S = 2.0  # [s] the same until it took the first tick
+BLOCK_S, BLOCK_TICKS = 0.2, 64  # [s], ticks: the recorder process's blocks (a third of the Rerun calls per tick)
+WINDOW_S = 0.25  # [s] its crash window: what a SIGKILL of the recorder process itself may lose
+STUCK_S = 10.0  # [s] wall time without progress after which the recorder process is taken for stuck
+QUEUED = 50  # messages (~2 s of ticks) the recorder process holds before the loop waits for it
+CLOSE_WAIT_S = CLOSE_TIMEOUT_S + DEAD_WRITER_WAIT_S + 20.0  # [s] most wall time close() waits for the process
+FORWARDED = ("event", "text", "image", "video_frame", "pinhole", "pose", "strip", "static_shapes", "static_text",
+             "state_series", "body_pose", "camera_layout", "arm_pose", "live_viewer")
+
+
+@contextmanager
+def _main_module_hidden() -> Iterator[None]:
+    """Start a process without the loop's main module: multiprocessing would run the script (or the ``-m``
+    module) again in the new process, which needs nothing of it, and a script that opens a recorded Session at
+    its top level would start recording again there."""
+    main = sys.modules.get("__main__")
+    saved = dict(main.__dict__) if main is not None else {}
+    if main is not None:
+        main.__dict__.pop("__file__", None)
+        main.__spec__ = None
+    try:
+        yield
+    finally:
+        if main is not None:
+            for key in ("__file__", "__spec__"):
+                if key in saved:
+                    setattr(main, key, saved[key])
+
+
+def _context() -> mp.context.BaseContext:
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["app.recording.process"])
+        return ctx
+    return mp.get_context("spawn")
+
+
+class RecorderProcess:
+    """A :class:`~app.recording.recorder.Recorder` (same arguments) running in its own process.
+
+    The loop may run ahead of the recorder process by at most ``MAX_LAG_S`` of simulated time: then it waits
+    for it (a recording is never behind by more, so a dead writer is noticed soon and a crash of both processes
+    loses little); a recorder process that answers nothing for ``STUCK_S`` of wall time is reported by
+    :meth:`problem` and sent nothing more."""
+
+    def __init__(self, path: Path, urdf_path: Path, joint_names: list[str], finger_joints: list[str],
+                 write_footer: bool = True) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path, self.n_fingers = path, len(finger_joints)
+        ctx = _context()
+        self._conn, child = ctx.Pipe()
+        self._proc = ctx.Process(target=serve, args=(child, path, urdf_path, list(joint_names),
+                                                     list(finger_joints), write_footer),
+                                 name="hmm-recorder", daemon=False)
+        with _main_module_hidden():
+            self._proc.start()
+        child.close()
+        self._calls: list[tuple[str, tuple]] = []
+        self._layouts: dict[tuple[int, tuple[str, ...], tuple[int, ...]], int] = {}  # row layout -> its id
+        self._first_s: float | None = None  # [s] time of the first tick not sent yet
+        self._sent_s = self._done_s = -np.inf  # [s] last tick sent / written by the recorder process
+        self._error: tuple[str, str] | None = None  # (kind, message) of the first call the recorder refused
+        self._problem: str | None = None  # why the file is not being written
+        self.summary: dict[str, float | str] = {}  # what the recorder process reported when it finished
+        self._closed = self._deaf = self._heard = False  # _heard: a tick was acknowledged
+        self._error_raised = False
+        self._started()
+
+    def _started(self) -> None:
+        """Wait for the recorder process's Recorder (the arm's meshes logged, the file open); an OutputError
+        when it could not be made."""
+        ready = self._conn.poll(STUCK_S) and self._conn.recv()
+        if ready and ready[0] == "ready":
+            return
+        self._conn.close()
+        self._proc.join(5.0)
+        if self._proc.is_alive():
+            self._proc.kill()
+        why = ready[1] if ready else f"no answer in {STUCK_S:g} s (exit code {self._proc.exitcode})"
+        raise OutputError(f"--record {self.path} could not be started: {why}")
+
+    def _queue(self, name: str, args: tuple) -> None:
+        self._calls.append((name, args))
+
+    def set_rate(self, record_hz: float, loop_hz: float) -> None:
+        """:meth:`Recorder.set_rate` (checked here, so a bad ``--record-hz`` is refused at once)."""
+        record_every(record_hz, loop_hz)
+        self._queue("set_rate", (record_hz, loop_hz))
+
+    def tick(self, time_s: float, joint_values: np.ndarray, values: dict[str, np.ndarray]) -> None:
+        """:meth:`Recorder.tick`: queues this tick's row; every ``SEND_INTERVAL_S`` of simulated time the calls
+        since the last send go to the recorder process (one message, one wake-up of it). Raises the first error
+        the recorder process reported (a ConfigError for a series it cannot store)."""
+        if self._error is not None:
+            self._raise_error()
+        arrays = list(values.values())
+        layout = (len(joint_values), tuple(values), tuple(len(a) for a in arrays))
+        key = self._layouts.get(layout)
+        new = key is None
+        if new:
+            key = self._layouts[layout] = len(self._layouts)
+        self._calls.append(("tick", (time_s, key, layout if new else None, np.concatenate([joint_values, *arrays]))))
+        if self._first_s is None:
+            self._first_s = time_s
+            if self._done_s == -np.inf:
+                self._done_s = time_s  # the lead is counted from the first tick
+        if time_s - self._first_s >= SEND_INTERVAL_S - 1e-9:
+            self._sent_s = time_s
+            self._send()
+            if self._sent_s - self._done_s > MAX_LAG_S / 2:  # by what was heard last: hear the news (errors too)
+                self._receive()
+                if self._sent_s - self._done_s > self._max_lag_s:
+                    self._catch_up()
+
+    def _raise_error(self) -> None:
+        kind, message = self._error
+        self._error_raised = True
+        raise (ConfigError if kind == "config" else OutputError)(message)
+
+    def _send(self) -> None:
+        calls, self._calls, self._first_s = self._calls, [], None
+        if self._deaf:  # a recorder process that stopped answering or ended is sent nothing more
+            return
+        try:
+            self._conn.send_bytes(pickle.dumps(calls, protocol=pickle.HIGHEST_PROTOCOL))
+        except OSError:  # it ended (a broken pipe): reported by problem(), the loop ends the run there
+            self._problem = self._problem or self._gone()
+
+    @property
+    def _max_lag_s(self) -> float:
+        """[s] how far ahead the loop may be: ``START_LAG_S`` until the recorder process took the first tick
+        (with it, it sends the first review layout: tens of milliseconds), then ``MAX_LAG_S``."""
+        return MAX_LAG_S if self._heard else START_LAG_S
+
+    def _catch_up(self) -> None:
+        """Wait until the recorder process is within ``MAX_LAG_S`` (or stuck, or gone)."""
+        deadline = time.monotonic() + STUCK_S
+        while self._problem is None and self._sent_s - self._done_s > self._max_lag_s:
+            if time.monotonic() > deadline:
+                self._problem, self._deaf = f"the recorder process wrote nothing for {STUCK_S:g} s", True
+            elif self._conn.poll(0.1):
+                self._receive()
+            elif not self._proc.is_alive():
+                self._problem = self._gone()
+
+    def _receive(self) -> None:
+        try:
+            while self._conn.poll(0):
+                kind, payload = self._conn.recv()
+                if kind == "done":
+                    self._done_s, self._heard = payload, True
+                elif kind == "problem":
+                    self._problem = self._problem or payload
+                elif kind in ("config", "error") and self._error is None:
+                    self._error = (kind, payload)
+                elif kind == "closed":
+                    self.summary = payload
+        except (EOFError, OSError):
+            self._problem = self._problem or self._gone()
+
+    def _gone(self) -> str:
+        self._deaf = True
+        self._proc.join(1.0)
+        return f"the recorder process ended (exit code {self._proc.exitcode})"
+
+    def problem(self, timeout_s: float) -> str | None:
+        """Why the file stopped being written (:meth:`Recorder.problem`, asked of the recorder process: the answer
+        arrives by a later call), or None while it is healthy."""
+        self._receive()
+        if self._problem is None and self._error is not None and self._error[0] == "error":
+            self._problem = self._error[1]
+        if self._problem is None:
+            if self._proc.is_alive():
+                self._queue("problem", (timeout_s,))
+                self._send()
+            else:
+                self._problem = self._gone()
+        return self._problem
+
+    def close(self) -> None:
+        """Send what is queued, let the recorder finish the file (:meth:`Recorder.close`) and end its process.
+        Raises OutputError when a recording that seemed healthy could not be finished (with the repair command);
+        a problem :meth:`problem` already reported is not raised again."""
+        if self._closed:
+            return
+        self._closed = True
+        known = self._problem
+        message = None
+        try:
+            self._queue("close", ())
+            self._send()
+            deadline = time.monotonic() + (5.0 if self._deaf else CLOSE_WAIT_S)
+            while not self.summary and time.monotonic() < deadline and self._proc.is_alive():
+                if self._conn.poll(0.05):
+                    self._receive()
+            self._receive()
+            message = self.summary.get("error") if self.summary else (self._problem or "it did not finish")
+        except OSError:
+            message = self._problem or self._gone()
+        finally:
+            self._conn.close()
+            self._proc.join(5.0)
+            if self._proc.is_alive():
+                self._proc.kill()
+                self._proc.join(5.0)
+        if self._error is not None and not self._error_raised:
+            self._raise_error()
+        if message and known is None and self._error is None:
+            raise OutputError(f"{self.path} could not be finished ({message}); mend it with: python main.py "
+                              f"repair '{self.path}'")
+
+
+def _forward(name: str):
+    def call(self: RecorderProcess, *args: object) -> None:
+        self._queue(name, args)
+
+    call.__name__ = name
+    call.__doc__ = f":meth:`Recorder.{name}`, queued for the recorder process."
+    return call
+
+
+for _name in FORWARDED:
+    setattr(RecorderProcess, _name, _forward(_name))
+
+
+# -- in the recorder process ------------------------------------------------------------------------------------
+def _reader(conn: Connection, inbox: queue.Queue) -> None:
+    """Read messages into ``inbox`` (None at the end), so the loop never waits while a frame is encoded."""
+    try:
+        while True:
+            inbox.put(conn.recv_bytes())
+    except (EOFError, OSError):
+        inbox.put(None)
+
+
+def serve(conn: Connection, path: Path, urdf_path: Path, joint_names: list[str], finger_joints: list[str],
+          write_footer: bool) -> None:
+    """The recorder process: a Recorder fed the loop's calls until ``close`` or the end of the connection."""
+    for sig in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            signal.signal(sig, signal.SIG_IGN)  # the loop ends the recording, also after Ctrl-C
+    t0, w0 = time.process_time(), time.perf_counter()
+    try:
+        recorder = Recorder(path, urdf_path, joint_names, finger_joints, flush_every=BLOCK_TICKS,
+                            flush_interval_s=BLOCK_S, write_footer=write_footer, crash_window_s=WINDOW_S)
+    except Exception as exc:  # the loop raises it
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("ready", None))
+    inbox: queue.Queue = queue.Queue(QUEUED)
+    threading.Thread(target=_reader, args=(conn, inbox), name="recorder-reader", daemon=True).start()
+    layouts: dict[int, tuple[int, tuple[str, ...], list[int]]] = {}
+    ticks, failed, closing = 0, False, False
+    done_s = -np.inf  # [s] the last tick handed to the Recorder
+    while not closing and (data := inbox.get()) is not None:
+        for name, args in pickle.loads(data):
+            if name == "close":
+                closing = True
+                break
+            if failed and name != "problem":
+                continue
+            try:
+                if name == "tick":  # the arm's joint values, then every series, in one array
+                    time_s, key, layout, flat = args
+                    if layout is not None:
+                        n_joints, paths, widths = layout
+                        layouts[key] = (n_joints, paths, np.cumsum((n_joints, *widths)).tolist())
+                    n_joints, paths, bounds = layouts[key]
+                    row = {p: flat[bounds[i]:bounds[i + 1]] for i, p in enumerate(paths)}
+                    recorder.tick(time_s, flat[:n_joints], row)
+                    ticks, done_s = ticks + 1, time_s
+                elif name == "problem":
+                    conn.send(("problem", recorder.problem(args[0])))
+                else:
+                    getattr(recorder, name)(*args)
+            except ConfigError as exc:
+                conn.send(("config", str(exc)))
+                failed = True
+            except Exception as exc:  # a failed write or a broken writer: the loop ends the run with it
+                conn.send(("error", f"{type(exc).__name__}: {exc}"))
+                failed = True
+        if not closing:
+            conn.send(("done", done_s))
+    summary: dict[str, float | str] = {"ticks": ticks, "synced_s": recorder.writer.synced_s}
+    try:
+        recorder.close()
+    except Exception as exc:
+        summary["error"] = str(exc)
+    summary["cpu_s"], summary["wall_s"] = time.process_time() - t0, time.perf_counter() - w0
+    with contextlib.suppress(OSError):  # the loop's process may be gone: the file is finished all the same
+        conn.send(("closed", summary))
