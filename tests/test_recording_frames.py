@@ -101,3 +101,26 @@ def test_every_body_and_the_arm_stand_where_they_start_from_t0(tmp_path: Path) -
     assert moving and all(first[p] == 0 for p in moving)  # [ns] not only from the first tick on
     arm = [p for p in first if p.startswith("/arm/joint_transforms/")]
     assert len(arm) == 9 and all(first[p] == 0 for p in arm)  # 7 chain joints and 2 fingers, from t = 0
+
+
+def test_every_arm_row_names_its_frames_and_each_frame_has_one_source(tmp_path: Path) -> None:
+    """Rerun takes a transform row's frames from that row alone (a row without them moves the entity's own
+    frame, and the arm would stand still in the viewer), and two entities may not both define a link's frame."""
+    rrd = _record(tmp_path, "empty", "none")
+    sources: dict[str, set[str]] = {}
+    rows = 0
+    for chunk in RrdReader(rrd).stream():
+        batch = chunk.to_record_batch()
+        if "Transform3D:child_frame" not in batch.schema.names:
+            continue
+        children = batch.column("Transform3D:child_frame").to_pylist()
+        for child in children:
+            if child:
+                sources.setdefault(child[0], set()).add(chunk.entity_path)
+        if chunk.entity_path.startswith("/arm/joint_transforms/") and "sim_time" in batch.schema.names:
+            for name in ("Transform3D:quaternion", "Transform3D:translation"):
+                moved = batch.column(name).to_pylist()
+                assert all(c for c, m in zip(children, moved, strict=True) if m), chunk.entity_path
+            rows += batch.num_rows
+    assert rows >= 9 * 30  # every joint, every tick of 0.3 s
+    assert {frame: paths for frame, paths in sources.items() if len(paths) > 1} == {}

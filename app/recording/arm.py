@@ -18,6 +18,7 @@ from rerun.urdf import UrdfTree
 
 WORLD_FRAME = "tf#/"  # the implicit frame of the root entity "/": the 3D view's target frame
 ARM_ROOT_ENTITY = "/arm/root"  # holds the static transform world -> the URDF's root link
+STATIC_JOINTS = "/tf_static"  # where Rerun's URDF loader puts every joint's transform at zero (left out here)
 # URDF boxes, cylinders and spheres are coloured with ``colors`` (and drawn solid); meshes with ``albedo_factor``
 COLOURED = {"Boxes3D": rr.Boxes3D, "Cylinders3D": rr.Cylinders3D, "Ellipsoids3D": rr.Ellipsoids3D}
 MESHES = {"Asset3D": rr.Asset3D, "Mesh3D": rr.Mesh3D}
@@ -51,14 +52,15 @@ def visual_colours(urdf_path: Path) -> dict[str, list[tuple[int, int, int, int]]
 
 
 def log_arm(rec: rr.RecordingStream, urdf_path: Path) -> ArmInRecording:
-    """Log the arm's visual geometry and static joint transforms (static), and join its root to the world."""
+    """Log the arm's visual geometry (static) and join its root to the world; the joints' transforms are left to
+    the caller (the recorder logs every joint, animated or not, on an entity of its own)."""
     tree = UrdfTree.from_file_path(urdf_path)
     entity = f"/{tree.name}"
     kinds: dict[str, str] = {}
     chunks = []
     for chunk in tree.stream():
-        if chunk.entity_path.startswith(f"{entity}/collision_geometries"):
-            continue
+        if chunk.entity_path.startswith(f"{entity}/collision_geometries") or chunk.entity_path == STATIC_JOINTS:
+            continue  # the joints' transforms are the recorder's (two static sources of one frame conflict)
         for name in chunk.to_record_batch().schema.names:
             archetype = name.split(":")[0]
             if archetype in COLOURED or archetype in MESHES:

@@ -192,38 +192,53 @@ class TelemetryBlock:
         return field
 
 
+def frame_columns(entity: str, parent: str, child: str, n: int, present: np.ndarray | None = None
+                  ) -> tuple[list[pa.Field], list[pa.Array]]:
+    """The Transform3D ``parent_frame`` and ``child_frame`` columns of ``entity`` for ``n`` rows, null where
+    ``present`` is False (Rerun takes a row's frames from that row only, so every row names them)."""
+    fields, arrays = [], []
+    for component, frame in (("Transform3D:parent_frame", parent), ("Transform3D:child_frame", child)):
+        field = _TRANSFORM_FIELDS.get((entity, component))
+        if field is None:
+            field = _TRANSFORM_FIELDS[entity, component] = _field(entity, component, pa.string(), _TRANSFORM,
+                                                                  "rerun.components.TransformFrameId")
+        flat = _FRAMES.get((frame, n))
+        if flat is None:
+            flat = _FRAMES[frame, n] = pa.array([frame] * n, type=pa.string())
+        fields.append(field)
+        arrays.append(_lists(n, 1, flat, present))
+    return fields, arrays
+
+
+_FRAMES: dict[tuple[str, int], pa.Array] = {}
+
+
 class ArmColumns:
-    """The arm's joint transforms, one entity per animated joint (``<root>/<joint>``): what stays constant (the
-    link frames, a revolute joint's translation, a prismatic joint's rotation) is logged statically once
-    (:meth:`static`); only the moving part is a column per tick (a quaternion or a translation)."""
+    """The arm's joint transforms, one entity per animated joint (``<root>/<joint>``): every row holds the whole
+    transform, its translation, quaternion and frames (Rerun resolves a row's frames from that row alone: a
+    quaternion logged without them would move the entity's own frame, not the link). Constant columns cost little
+    once compressed. :meth:`static` gives the joints that are not animated (the tool frame), logged once."""
 
     def __init__(self, kinematics: JointKinematics, names: Sequence[str], root: str) -> None:
         self.kinematics = kinematics
         self.entities = [f"{root}/{name}" for name in names]
 
     def static(self) -> list[tuple[str, dict[str, object]]]:
-        """(entity, Transform3D fields) to log statically for each joint: frames and the constant part."""
+        """(entity, Transform3D fields) of each joint's whole transform at zero: to log once, statically, for
+        joints that are not animated (a fixed joint's value is ignored)."""
         k = self.kinematics
         translation, quat = k.transforms(np.zeros((1, k.count)))
-        out = []
-        for j, entity in enumerate(self.entities):
-            fields: dict[str, object] = {"parent_frame": k.parents[j], "child_frame": k.children[j]}
-            if not k.moving[j] or k.prismatic[j]:
-                fields["quaternion"] = quat[0, j]
-            if not k.moving[j] or not k.prismatic[j]:
-                fields["translation"] = translation[0, j]
-            out.append((entity, fields))
-        return out
+        return [(entity, {"parent_frame": k.parents[j], "child_frame": k.children[j], "quaternion": quat[0, j],
+                          "translation": translation[0, j]}) for j, entity in enumerate(self.entities)]
 
     def columns(self, values: np.ndarray, present: np.ndarray | None) -> tuple[list[pa.Field], list[pa.Array]]:
-        """The moving part of every moving joint for joint values (T, J) [rad or m], null where not ``present``."""
+        """Every joint's transform for joint values (T, J) [rad or m], null where not ``present``."""
         k = self.kinematics
         translation, quat = k.transforms(values)  # (T, J, 3), (T, J, 4)
         fields, arrays = [], []
         for j, entity in enumerate(self.entities):
-            if k.moving[j]:
-                part = translation[:, j] if k.prismatic[j] else quat[:, j]
-                more_fields, more_arrays = transform_columns(entity, part, present=present)
+            for more_fields, more_arrays in (transform_columns(entity, translation[:, j], quat[:, j], present=present),
+                                             frame_columns(entity, k.parents[j], k.children[j], len(values), present)):
                 fields += more_fields
                 arrays += more_arrays
         return fields, arrays

@@ -39,6 +39,7 @@ MAX_LAG_S = 0.25  # [s] most simulated time the loop may run ahead of what the r
 START_LAG_S = 2.0  # [s] the same until it took the first tick
 BLOCK_S, BLOCK_TICKS = 0.2, 64  # [s], ticks: the recorder process's blocks (a third of the Rerun calls per tick)
 WINDOW_S = 0.25  # [s] its crash window: what a SIGKILL of the recorder process itself may lose
+CHECK_S = 0.5  # [s] simulated time between the recorder process's own looks at its file writer
 STUCK_S = 10.0  # [s] wall time without progress after which the recorder process is taken for stuck
 QUEUED = 50  # messages (~2 s of ticks) the recorder process holds before the loop waits for it
 CLOSE_WAIT_S = CLOSE_TIMEOUT_S + DEAD_WRITER_WAIT_S + 20.0  # [s] most wall time close() waits for the process
@@ -117,6 +118,11 @@ class RecorderProcess:
         why = ready[1] if ready else f"no answer in {STUCK_S:g} s (exit code {self._proc.exitcode})"
         raise OutputError(f"--record {self.path} could not be started: {why}")
 
+    @property
+    def pid(self) -> int | None:
+        """The recorder process's id."""
+        return self._proc.pid
+
     def _queue(self, name: str, args: tuple) -> None:
         self._calls.append((name, args))
 
@@ -173,7 +179,7 @@ class RecorderProcess:
     def _catch_up(self) -> None:
         """Wait until the recorder process is within ``MAX_LAG_S`` (or stuck, or gone)."""
         deadline = time.monotonic() + STUCK_S
-        while self._problem is None and self._sent_s - self._done_s > self._max_lag_s:
+        while self._problem is None and self._error is None and self._sent_s - self._done_s > self._max_lag_s:
             if time.monotonic() > deadline:
                 self._problem, self._deaf = f"the recorder process wrote nothing for {STUCK_S:g} s", True
             elif self._conn.poll(0.1):
@@ -223,7 +229,7 @@ class RecorderProcess:
             return
         self._closed = True
         known = self._problem
-        message = None
+        message = finished = None
         try:
             self._queue("close", ())
             self._send()
@@ -232,7 +238,10 @@ class RecorderProcess:
                 if self._conn.poll(0.05):
                     self._receive()
             self._receive()
-            message = self.summary.get("error") if self.summary else (self._problem or "it did not finish")
+            if self.summary.get("error"):  # the Recorder's own OutputError (it names the repair)
+                finished = str(self.summary["error"])
+            elif not self.summary:
+                message = self._problem or "it did not finish"
         except OSError:
             message = self._problem or self._gone()
         finally:
@@ -241,9 +250,13 @@ class RecorderProcess:
             if self._proc.is_alive():
                 self._proc.kill()
                 self._proc.join(5.0)
-        if self._error is not None and not self._error_raised:
-            self._raise_error()
-        if message and known is None and self._error is None:
+        if self._error is not None:
+            if not self._error_raised:
+                self._raise_error()
+            return  # the first error was raised already: what followed from it is not raised again
+        if finished and known is None:
+            raise OutputError(finished)
+        if message and known is None:
             raise OutputError(f"{self.path} could not be finished ({message}); mend it with: python main.py "
                               f"repair '{self.path}'")
 
@@ -288,14 +301,16 @@ def serve(conn: Connection, path: Path, urdf_path: Path, joint_names: list[str],
     inbox: queue.Queue = queue.Queue(QUEUED)
     threading.Thread(target=_reader, args=(conn, inbox), name="recorder-reader", daemon=True).start()
     layouts: dict[int, tuple[int, tuple[str, ...], list[int]]] = {}
-    ticks, failed, closing = 0, False, False
+    ticks, failed, closing, told = 0, False, False, False
+    check_s = CHECK_S  # [s] time of the next look at the writer's health
     done_s = -np.inf  # [s] the last tick handed to the Recorder
     while not closing and (data := inbox.get()) is not None:
         for name, args in pickle.loads(data):
             if name == "close":
                 closing = True
                 break
-            if failed and name != "problem":
+            if failed and name != "problem":  # taken in, not written: the loop raises the first error
+                done_s = args[0] if name == "tick" else done_s
                 continue
             try:
                 if name == "tick":  # the arm's joint values, then every series, in one array
@@ -307,6 +322,12 @@ def serve(conn: Connection, path: Path, urdf_path: Path, joint_names: list[str],
                     row = {p: flat[bounds[i]:bounds[i + 1]] for i, p in enumerate(paths)}
                     recorder.tick(time_s, flat[:n_joints], row)
                     ticks, done_s = ticks + 1, time_s
+                    if time_s >= check_s and not told:  # the writer's health, told to the loop at once
+                        check_s = time_s + CHECK_S
+                        why = recorder.problem(0.0)
+                        if why is not None:
+                            conn.send(("problem", why))
+                            told = True
                 elif name == "problem":
                     conn.send(("problem", recorder.problem(args[0])))
                 else:

@@ -32,7 +32,7 @@ from app.recording.series import StateSeries, legible, state_entity
 from app.recording.urdf_kinematics import JointKinematics
 from app.recording.video import VideoStreams
 from app.recording.world_shapes import shape_archetypes
-from app.recording.writer import FileWriter
+from app.recording.writer import STALL_SIM_S, FileWriter
 
 if TYPE_CHECKING:
     from worlds.primitives import Shape
@@ -100,14 +100,16 @@ class Recorder:
         self._ticks_seen = 0
         # the arm, series and body poses of the ticks not yet sent
         arm = ArmColumns(self._kinematics, self._animated, ARM_ENTITY)
-        for entity, fields in arm.static():
+        still = [j.name for j in self.arm.tree.joints() if j.name not in self._animated]  # e.g. the tool frame
+        held = ArmColumns(JointKinematics(self.arm.tree, still), still, ARM_ENTITY).static() if still else []
+        for entity, fields in held:
             self.rec.log(entity, rr.Transform3D.from_fields(**fields), static=True)
         self._block = TelemetryBlock(flush_every, arm, self.contents.widths)  # the layout's widths, filled by it
         self._poses: dict[float, dict[str, tuple[float, ...]]] = {}  # time [s] -> moving bodies' poses not yet kept
         self._bands: dict[str, list[tuple[float, np.ndarray]]] = defaultdict(list)  # state bands not yet sent
         self._last_s = -np.inf  # [s] time of the last tick kept
         self._sent_s = -np.inf  # [s] time of the last tick sent and flushed to the file
-        self.writer = FileWriter(self.rec, path)
+        self.writer = FileWriter(self.rec, path, max(3, round(STALL_SIM_S / flush_interval_s)))
         self._unsynced_from: float | None = None  # [s] first row handed to the file writer and not waited for
         self._states = self.contents.states  # state-index entities, declared before the first tick
         self._state_now: dict[str, tuple[int, float]] = {}  # state entity -> (index, since [s])

@@ -19,14 +19,16 @@ from app.core.errors import OutputError
 CLOSE_TIMEOUT_S = 10.0  # [s] wall time the last flush may wait (a healthy writer has a block or two left)
 DEAD_WRITER_WAIT_S = 2.0  # [s] wall time a dead writer's disconnect is given
 STALL_LIMIT_S = 2.0  # [s] flush waits timing out in a row before the writer is taken for dead
-STALL_BLOCKS = 50  # blocks sent (3 s of simulated time) without the file growing: the writer is dead
+STALL_BLOCKS = 25  # blocks sent without the file growing (1.5 s of simulated time at 0.06 s a block): it is dead
+STALL_SIM_S = 1.5  # [s] the same in simulated time (the recorder's blocks are synced within 0.25 s: a healthy
+# writer is never that far behind)
 
 
 class FileWriter:
     """Flushes ``rec`` (a RecordingStream saving to ``path``) and tells whether its file writer still works."""
 
-    def __init__(self, rec: rr.RecordingStream, path: Path) -> None:
-        self.rec, self.path = rec, path
+    def __init__(self, rec: rr.RecordingStream, path: Path, stall_blocks: int = STALL_BLOCKS) -> None:
+        self.rec, self.path, self.stall_blocks = rec, path, stall_blocks
         self.failure: str | None = None  # why the writer is taken for dead (None: it works)
         self._stalled_s = 0.0  # [s] wall time of the flush waits that timed out in a row
         self._blocks_sent = 0
@@ -69,8 +71,8 @@ class FileWriter:
             size = self.path.stat().st_size if self.path.exists() else 0
             if size > self._seen_size:
                 self._seen_size, self._blocks_at_growth = size, self._blocks_sent
-            elif self._blocks_sent - self._blocks_at_growth >= STALL_BLOCKS:
-                self.failure = f"the file stopped growing: {STALL_BLOCKS} blocks sent since it last did"
+            elif self._blocks_sent - self._blocks_at_growth >= self.stall_blocks:
+                self.failure = f"the file stopped growing: {self.stall_blocks} blocks sent since it last did"
         if self.failure is None:
             return None
         return f"Rerun's file writer failed ({self.failure}; its reason is logged above)"

@@ -5,7 +5,8 @@ A seeded random-walk operator (:class:`RandomWalkOperator`) holds and releases t
 workspace) for ``--minutes`` simulated minutes (default 60) of the default session (hydraulic backend,
 ``--world`` empty) with ``--record`` on (``--no-record``: without, for comparison). Checked: no non-finite
 joint state or command, no exception. The resident set size (RSS) is sampled every ``--sample-s`` simulated
-seconds (default 60); reported: RSS after the first sample interval and at the end, the growth between them
+seconds (default 60), of the loop's process and of its recorder process together (also reported apart); reported:
+RSS after the first sample interval and at the end, the growth between them
 (goal < 10 %), the peak, the recording's size, wall time and real-time factor. Exit status 1 when a
 non-finite value or an error event was seen.
 """
@@ -33,12 +34,15 @@ from drivers.base import Driver, Health, HealthState
 GROWTH_GOAL = 0.10  # RSS growth after the first sample interval
 
 
-def rss_bytes() -> int:
-    """This process's resident set size [bytes] (Linux /proc; elsewhere the peak from getrusage)."""
+def rss_bytes(pid: int | None = None) -> int:
+    """The resident set size [bytes] of process ``pid`` (None: this one; Linux /proc; elsewhere this process's
+    peak from getrusage, and 0 for another process)."""
     try:
-        with open("/proc/self/statm") as fh:
+        with open(f"/proc/{pid or 'self'}/statm") as fh:
             return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
     except OSError:
+        if pid is not None:
+            return 0
         import resource
 
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
@@ -95,7 +99,8 @@ class Soak(SessionHook):
 
     def __init__(self, sample_s: float) -> None:
         self.sample_s = sample_s
-        self.samples: list[tuple[float, int]] = [(0.0, rss_bytes())]  # (loop time [s], RSS [bytes])
+        self.recorder_pid: int | None = None  # the recorder process, whose memory is the session's too
+        self.samples: list[tuple[float, int, int]] = []  # (loop time [s], loop's RSS, recorder's RSS [bytes])
         self.nonfinite = 0
         self.error_events = 0
         self.first_nonfinite_s: float | None = None
@@ -110,8 +115,12 @@ class Soak(SessionHook):
             if self.first_nonfinite_s is None:
                 self.first_nonfinite_s = ctx.time_s
         if ctx.time_s >= self._next_s - 1e-9:
-            self.samples.append((ctx.time_s, rss_bytes()))
+            self.sample(ctx.time_s)
             self._next_s += self.sample_s
+
+    def sample(self, time_s: float) -> None:
+        recorder = rss_bytes(self.recorder_pid) if self.recorder_pid is not None else 0
+        self.samples.append((time_s, rss_bytes(), recorder))
 
 
 def soak(minutes: float, world: str = "empty", actuators: str = "hydraulic", seed: int = 0,
@@ -126,19 +135,26 @@ def soak(minutes: float, world: str = "empty", actuators: str = "hydraulic", see
         driver = RandomWalkOperator(seed)
         wall0 = time.perf_counter()
         with Session(cfg, driver=driver, hooks=[hook]) as session:
+            process = getattr(getattr(session.sink, "recorder", None), "pid", None)
+            hook.recorder_pid = process
+            hook.sample(0.0)
             metrics = session.run()
         wall = time.perf_counter() - wall0
         size_mb = path.stat().st_size / 1e6 if path.is_file() else 0.0
-    rss = [(t, b / 1e6) for t, b in hook.samples]
+    rss = [(t, (loop + rec) / 1e6) for t, loop, rec in hook.samples]  # the session's: the loop and its recorder
     after_first = rss[1][1] if len(rss) > 1 else rss[0][1]
     final = rss[-1][1]
+    parts = {}
+    for i, part in ((1, "loop"), (2, "recorder")):
+        first = hook.samples[1 if len(hook.samples) > 1 else 0][i] / 1e6
+        parts[f"{part}_rss_after_first_mb"], parts[f"{part}_rss_final_mb"] = first, hook.samples[-1][i] / 1e6
     return {"sim_minutes": metrics["sim_time_s"] / 60.0, "wall_s": wall,
             "real_time_factor": metrics["sim_time_s"] / wall if wall > 0 else float("nan"),
             "nonfinite_ticks": hook.nonfinite, "error_events": hook.error_events,
             "deadman_presses": driver.presses, "rss_start_mb": rss[0][1], "rss_after_first_mb": after_first,
             "rss_final_mb": final, "rss_peak_mb": max(b for _, b in rss),
             "rss_growth_after_first": (final - after_first) / after_first, "recording_mb": size_mb,
-            "rss_samples_mb": [round(b, 1) for _, b in rss]}
+            "rss_samples_mb": [round(b, 1) for _, b in rss], **parts}
 
 
 def main(argv: list[str]) -> int:
