@@ -346,5 +346,7 @@ def serve(conn: Connection, path: Path, urdf_path: Path, joint_names: list[str],
     except Exception as exc:
         summary["error"] = str(exc)
     summary["cpu_s"], summary["wall_s"] = time.process_time() - t0, time.perf_counter() - w0
+    if recorder.videos is not None:  # the camera encoders' CPU time [s] and frames
+        summary["video_encode_s"], summary["video_frames"] = recorder.videos.encode_s, recorder.videos.frames
     with contextlib.suppress(OSError):  # the loop's process may be gone: the file is finished all the same
         conn.send(("closed", summary))

@@ -8,8 +8,8 @@ share of ticks whose work overran the tick period (goal < 1 %), the tick p50/p99
 that fell behind the wall clock, captures dropped (frames still rendering) and deferred (the loop was late),
 the camera hook's CPU time per tick in the loop's thread [us] (load does not inflate it), the mean render CPU
 time per frame [ms] in the render processes, the loop's time per recorded video frame [ms] (handing it to the
-encoder thread), the encoder thread's CPU time per frame [ms], and the recording's size [MB per simulated
-minute] before compaction (the session's end compacts it to about a third).
+recorder process), the encoder thread's CPU time per frame [ms] (in the recorder process), and the recording's
+size [MB per simulated minute] before compaction (the session's end compacts it to about a third).
 ``--codec`` chooses the recorded codec (av1, h264 or jpeg) and ``--no-record``, ``--no-console`` and
 ``--cameras none`` take parts out for comparison. Exit status 0 always: goals are reported, not enforced.
 """
@@ -43,9 +43,12 @@ def run_session(cameras: str, codec: str, duration_s: float, record: bool, conso
     hooks = build_hooks(cfg)
     load0 = os.getloadavg()[0]
     with Session(cfg, hooks=hooks) as session:
+        recorder = getattr(session.sink, "recorder", None)
         metrics = session.run()
-        videos = getattr(getattr(session.sink, "recorder", None), "videos", None)
-        encoded = (videos.encode_s, videos.frames) if videos is not None else (0.0, 0)
+    summary = getattr(recorder, "summary", {})  # a recorder process encodes the video: its own figures
+    videos = getattr(recorder, "videos", None)  # --record-in-loop: the encoder thread is the loop's
+    encoded = ((videos.encode_s, videos.frames) if videos is not None else
+               (summary.get("video_encode_s", 0.0), summary.get("video_frames", 0)))
     session_load = (load0 + os.getloadavg()[0]) / 2
     ticks = max(1, int(metrics["control_ticks"]))
     timing = metrics["timing_us"]
