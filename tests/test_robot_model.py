@@ -105,3 +105,20 @@ def test_bad_arm_choices_say_what_to_do() -> None:
         RobotModel(HMM_URDF, "forearm")
     with pytest.raises(ModelError, match="outside"):
         RobotModel(HMM_URDF, "tool", home=np.full(7, 3.0))
+
+
+def test_the_rotation_quaternion_is_eigens_and_costs_no_memory() -> None:
+    """``quaternion_xyzw`` gives pinocchio's (Eigen's) quaternion of a rotation matrix, every branch of it, without
+    ``pin.Quaternion(R)``'s leak (~80 bytes a call: half a megabyte per simulated minute of recording)."""
+    from app.robot.robot_model import quaternion_xyzw
+    from app.tools.bench.soak import rss_bytes
+
+    rng = np.random.default_rng(3)
+    rotations = [pin.Quaternion(*rng.normal(size=4)).normalized().toRotationMatrix() for _ in range(500)]
+    rotations += [np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1]), np.eye(3)]
+    for rotation in rotations:
+        np.testing.assert_allclose(quaternion_xyzw(rotation), pin.Quaternion(rotation).coeffs(), atol=1e-15)
+    before = rss_bytes()
+    for _ in range(100_000):
+        quaternion_xyzw(rotations[0])
+    assert rss_bytes() - before < 2e6  # pin.Quaternion(R) grows ~8 MB here

@@ -8,6 +8,7 @@ part of the resolver. Vectors over the chain are ordered root to tool, shape (n,
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 import tempfile
@@ -32,7 +33,30 @@ class Pose:
 
     def quaternion_xyzw(self) -> np.ndarray:
         """The rotation as a unit quaternion (x, y, z, w), shape (4,)."""
-        return pin.Quaternion(self.rotation).coeffs().copy()
+        return quaternion_xyzw(self.rotation)
+
+
+def quaternion_xyzw(rotation: np.ndarray) -> np.ndarray:
+    """The unit quaternion (x, y, z, w), shape (4,), of a rotation matrix (3, 3): Eigen's conversion, the same
+    values as ``pin.Quaternion(rotation).coeffs()``, which leaks ~80 bytes a call (pinocchio 4.1 / eigenpy 3.13:
+    half a megabyte per simulated minute of recorded telemetry)."""
+    m = rotation.tolist()
+    trace = m[0][0] + m[1][1] + m[2][2]
+    if trace > 0.0:
+        t = math.sqrt(trace + 1.0)
+        w, t = 0.5 * t, 0.5 / t
+        return np.array([(m[2][1] - m[1][2]) * t, (m[0][2] - m[2][0]) * t, (m[1][0] - m[0][1]) * t, w])
+    i = 1 if m[1][1] > m[0][0] else 0
+    if m[2][2] > m[i][i]:
+        i = 2
+    j, k = (i + 1) % 3, (i + 2) % 3
+    t = math.sqrt(m[i][i] - m[j][j] - m[k][k] + 1.0)
+    q = [0.0, 0.0, 0.0, 0.0]
+    q[i], t = 0.5 * t, 0.5 / t
+    q[3] = (m[k][j] - m[j][k]) * t
+    q[j] = (m[j][i] + m[i][j]) * t
+    q[k] = (m[k][i] + m[i][k]) * t
+    return np.array(q)
 
 
 def load_urdf(path: Path) -> pin.Model:

@@ -26,13 +26,12 @@ from collections import deque
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from app.control.resolvers import make_resolver
 from app.core.command import OperatorCommand
 from app.core.errors import CommandError
 from app.robot.geometry import ArmGeometry, LinkShape, half_extents
-from app.robot.robot_model import RobotModel
+from app.robot.robot_model import RobotModel, quaternion_xyzw
 from app.session.context import SessionInfo, TickContext
 from app.session.hooks import SessionHook
 from app.session.twist import make_safety, resolve
@@ -109,8 +108,7 @@ class PredictiveDisplay(SessionHook):
         self._update(q, ctx.kinematics.finger_travel_m, ctx.time_s, ctx.dt_s)
         self.horizons.append(self.horizon_s)
         for path, placement in zip(self.paths, self.placements, strict=True):
-            self.sink.body_pose(path, ctx.time_s, placement.translation,
-                                pin.Quaternion(placement.rotation).coeffs())
+            self.sink.body_pose(path, ctx.time_s, placement.translation, quaternion_xyzw(placement.rotation))
         pose = np.concatenate([self.tool.position, self.tool.quaternion_xyzw()])
         ctx.sink.scalars({"/telemetry/aids/predict/horizon_s": np.array([self.horizon_s]),
                           "/telemetry/aids/predict/tool_pose": pose,
