@@ -52,15 +52,19 @@ class Watcher:
         self.state: StateMessage | None = None
         self.seq = 0
 
-    def wait_for(self, what: str, ok: Callable[[StateMessage], bool], timeout_s: float = 30.0) -> StateMessage:
+    def wait_for(self, what: str, ok: Callable[[StateMessage], bool], timeout_s: float = 30.0,
+                 each: Callable[[], None] | None = None) -> StateMessage:
+        """The first state that satisfies ``ok``; ``each`` runs before every look (e.g. a command sent at 100 Hz)."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
+            if each is not None:
+                each()
             box = self.link.drain()
             if box.state is not None:
                 self.state = box.state
                 if ok(box.state):
                     return box.state
-            time.sleep(0.002)
+            time.sleep(0.002 if each is None else 0.01)
         raise AssertionError(f"timed out waiting for {what}; last state: {self.state}")
 
     def send(self, enable: bool) -> None:
@@ -79,16 +83,7 @@ class Watcher:
     def hold_until(self, what: str, ok: Callable[[StateMessage], bool], timeout_s: float = 10.0) -> StateMessage:
         """Keep the dead-man pressed (100 Hz) until a state satisfies ``ok``: a loaded machine may publish a state
         from before the first command of the press arrived, so one sample is not the answer."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            self.send(True)
-            box = self.link.drain()
-            if box.state is not None:
-                self.state = box.state
-                if ok(box.state):
-                    return box.state
-            time.sleep(0.01)
-        raise AssertionError(f"timed out waiting for {what}; last state: {self.state}")
+        return self.wait_for(what, ok, timeout_s, each=lambda: self.send(True))
 
     def close(self) -> None:
         if self.state is not None and self.state.holder == self.link.station:
