@@ -75,7 +75,7 @@ def _context() -> mp.context.BaseContext:
 
 
 class RecorderProcess:
-    """A :class:`~app.recording.recorder.Recorder` (same arguments) running in its own process.
+    """A :class:`~app.recording.recorder.Recorder` (its path, URDF, joints and footer choice) in its own process.
 
     The loop may run ahead of the recorder process by at most ``MAX_LAG_S`` of simulated time: then it waits
     for it (a recording is never behind by more, so a dead writer is noticed soon and a crash of both processes
@@ -108,7 +108,10 @@ class RecorderProcess:
     def _started(self) -> None:
         """Wait for the recorder process's Recorder (the arm's meshes logged, the file open); an OutputError
         when it could not be made."""
-        ready = self._conn.poll(STUCK_S) and self._conn.recv()
+        try:
+            ready = self._conn.poll(STUCK_S) and self._conn.recv()
+        except (EOFError, OSError):  # it ended before it could say why (its stderr may)
+            ready = None
         if ready and ready[0] == "ready":
             return
         self._conn.close()
