@@ -139,9 +139,12 @@ def test_a_killed_station_stops_motion_at_once_the_next_needs_a_fresh_press_and_
         assert reply is not None and reply.result == "refused" and reply.holder == "s1"
         killed_s = time.monotonic()
         station.send_signal(signal.SIGKILL)
-        stopped = watcher.wait_for("the loss of s1", lambda s: not s.enable, 5)
-        assert stopped.holder == "" and stopped.health == "fault" and "lost" in stopped.health_message
-        assert stopped.clock_s - killed_s < 0.1  # same machine, same monotonic clock: within the watchdog
+        stopped = watcher.wait_for("motion to stop", lambda s: not s.enable, 5)
+        # same machine, same monotonic clock: by the loss of s1's token or, if that is noticed later, the command
+        # watchdog (0.1 s after s1's last command) and a tick or two
+        assert stopped.clock_s - killed_s < 0.15
+        lost = watcher.wait_for("the loss of s1", lambda s: s.holder == "", 5)
+        assert lost.health == "fault" and "lost" in lost.health_message and not lost.enable
         assert watcher.link.control(True).result == "granted"
         held = watcher.hold(True, 0.5)  # the dead-man still "held" from before: no motion
         assert held.holder == "watcher" and not held.enable and not held.armed and held.health == "fault"

@@ -1,47 +1,40 @@
-"""The recorder in a process of its own: the loop's process only queues its calls and sends them once per tick.
+"""The recorder in a process of its own: the loop's process only queues its calls and sends them in batches.
 
 :class:`RecorderProcess` has the :class:`~app.recording.recorder.Recorder` methods a session uses. Each call is
-kept in order and the tick's calls go to the recorder process in one message with the tick's row (its series
-flattened into one array), so the loop pays ~20 us a tick instead of the Recorder's few hundred (Arrow blocks,
-Rerun's chunking, video encoding and the file writer run on the other core). The recorder process writes the same
-file a Recorder in the loop would; it ignores Ctrl-C, SIGTERM and SIGHUP and ends when told to or when the
-loop's process is gone: then it writes everything it received (so a killed loop loses only the tick it was in)
-and finishes the file. Errors come back: a call the Recorder refused is raised at the next tick, the writer's
-health is asked for in the background (:meth:`problem`).
+kept in order, and every ``SEND_INTERVAL_S`` (0.04 s) of simulated time the queued calls go to the recorder
+process in one message, each tick's row flattened into one array. So the loop pays ~40 us a tick instead of the
+Recorder's few hundred (Arrow blocks, Rerun's chunking, video encoding and the file writer run on the other core).
+The recorder process writes the same file a Recorder in the loop would. It ignores Ctrl-C, SIGTERM and SIGHUP and
+ends when told to or when the loop's process is gone: then it writes everything it received (a killed loop loses
+under 0.05 s) and finishes the file. Errors come back: a call the Recorder refused is raised at a later tick, and
+the writer's health is reported by :meth:`problem`. The recorder process's side is
+:mod:`app.recording.recorder_process`.
 
-Processes come from a fork server (one per loop process, started at the first recording; the recorder's
-imports are preloaded there, so a recording starts in milliseconds) where the platform has one, else spawned.
+Processes come from a fork server (one per loop process, started at the first recording; the recorder's imports
+are preloaded there, so a recording starts in ~0.1 s) where the platform has one, else spawned.
 """
 
 from __future__ import annotations
 
-import contextlib
 import multiprocessing as mp
 import pickle
-import queue
-import signal
 import sys
-import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from multiprocessing.connection import Connection
 from pathlib import Path
 
 import numpy as np
 
 from app.core.errors import ConfigError, OutputError
-from app.recording.recorder import Recorder, record_every
+from app.recording.recorder import record_every
+from app.recording.recorder_process import serve
 from app.recording.writer import CLOSE_TIMEOUT_S, DEAD_WRITER_WAIT_S
 
 SEND_INTERVAL_S = 0.04  # [s] most simulated time the loop's process keeps ticks before it sends them
 MAX_LAG_S = 0.25  # [s] most simulated time the loop may run ahead of what the recorder process has taken in
 START_LAG_S = 2.0  # [s] the same until it took the first tick
-BLOCK_S, BLOCK_TICKS = 0.2, 64  # [s], ticks: the recorder process's blocks (a third of the Rerun calls per tick)
-WINDOW_S = 0.25  # [s] its crash window: what a SIGKILL of the recorder process itself may lose
-CHECK_S = 0.5  # [s] simulated time between the recorder process's own looks at its file writer
 STUCK_S = 10.0  # [s] wall time without progress after which the recorder process is taken for stuck
-QUEUED = 50  # messages (~2 s of ticks) the recorder process holds before the loop waits for it
 CLOSE_WAIT_S = CLOSE_TIMEOUT_S + DEAD_WRITER_WAIT_S + 20.0  # [s] most wall time close() waits for the process
 FORWARDED = ("event", "text", "image", "video_frame", "pinhole", "pose", "strip", "static_shapes", "static_text",
              "state_series", "body_pose", "camera_layout", "arm_pose", "live_viewer")
@@ -275,81 +268,3 @@ def _forward(name: str):
 
 for _name in FORWARDED:
     setattr(RecorderProcess, _name, _forward(_name))
-
-
-# -- in the recorder process ------------------------------------------------------------------------------------
-def _reader(conn: Connection, inbox: queue.Queue) -> None:
-    """Read messages into ``inbox`` (None at the end), so the loop never waits while a frame is encoded."""
-    try:
-        while True:
-            inbox.put(conn.recv_bytes())
-    except (EOFError, OSError):
-        inbox.put(None)
-
-
-def serve(conn: Connection, path: Path, urdf_path: Path, joint_names: list[str], finger_joints: list[str],
-          write_footer: bool) -> None:
-    """The recorder process: a Recorder fed the loop's calls until ``close`` or the end of the connection."""
-    for sig in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)):
-        if sig is not None:
-            signal.signal(sig, signal.SIG_IGN)  # the loop ends the recording, also after Ctrl-C
-    t0, w0 = time.process_time(), time.perf_counter()
-    try:
-        recorder = Recorder(path, urdf_path, joint_names, finger_joints, flush_every=BLOCK_TICKS,
-                            flush_interval_s=BLOCK_S, write_footer=write_footer, crash_window_s=WINDOW_S)
-    except Exception as exc:  # the loop raises it
-        conn.send(("error", f"{type(exc).__name__}: {exc}"))
-        return
-    conn.send(("ready", None))
-    inbox: queue.Queue = queue.Queue(QUEUED)
-    threading.Thread(target=_reader, args=(conn, inbox), name="recorder-reader", daemon=True).start()
-    layouts: dict[int, tuple[int, tuple[str, ...], list[int]]] = {}
-    ticks, failed, closing, told = 0, False, False, False
-    check_s = CHECK_S  # [s] time of the next look at the writer's health
-    done_s = -np.inf  # [s] the last tick handed to the Recorder
-    while not closing and (data := inbox.get()) is not None:
-        for name, args in pickle.loads(data):
-            if name == "close":
-                closing = True
-                break
-            if failed and name != "problem":  # taken in, not written: the loop raises the first error
-                done_s = args[0] if name == "tick" else done_s
-                continue
-            try:
-                if name == "tick":  # the arm's joint values, then every series, in one array
-                    time_s, key, layout, flat = args
-                    if layout is not None:
-                        n_joints, paths, widths = layout
-                        layouts[key] = (n_joints, paths, np.cumsum((n_joints, *widths)).tolist())
-                    n_joints, paths, bounds = layouts[key]
-                    row = {p: flat[bounds[i]:bounds[i + 1]] for i, p in enumerate(paths)}
-                    recorder.tick(time_s, flat[:n_joints], row)
-                    ticks, done_s = ticks + 1, time_s
-                    if time_s >= check_s and not told:  # the writer's health, told to the loop at once
-                        check_s = time_s + CHECK_S
-                        why = recorder.problem(0.0)
-                        if why is not None:
-                            conn.send(("problem", why))
-                            told = True
-                elif name == "problem":
-                    conn.send(("problem", recorder.problem(args[0])))
-                else:
-                    getattr(recorder, name)(*args)
-            except ConfigError as exc:
-                conn.send(("config", str(exc)))
-                failed = True
-            except Exception as exc:  # a failed write or a broken writer: the loop ends the run with it
-                conn.send(("error", f"{type(exc).__name__}: {exc}"))
-                failed = True
-        if not closing:
-            conn.send(("done", done_s))
-    summary: dict[str, float | str] = {"ticks": ticks, "synced_s": recorder.writer.synced_s}
-    try:
-        recorder.close()
-    except Exception as exc:
-        summary["error"] = str(exc)
-    summary["cpu_s"], summary["wall_s"] = time.process_time() - t0, time.perf_counter() - w0
-    if recorder.videos is not None:  # the camera encoders' CPU time [s] and frames
-        summary["video_encode_s"], summary["video_frames"] = recorder.videos.encode_s, recorder.videos.frames
-    with contextlib.suppress(OSError):  # the loop's process may be gone: the file is finished all the same
-        conn.send(("closed", summary))
