@@ -46,17 +46,16 @@ def _main_module_hidden() -> Iterator[None]:
     module) again in the new process, which needs nothing of it, and a script that opens a recorded Session at
     its top level would start recording again there."""
     main = sys.modules.get("__main__")
-    saved = dict(main.__dict__) if main is not None else {}
-    if main is not None:
-        main.__dict__.pop("__file__", None)
-        main.__spec__ = None
+    if main is None:
+        yield
+        return
+    saved = {key: main.__dict__[key] for key in ("__file__", "__spec__") if key in main.__dict__}
+    main.__dict__.pop("__file__", None)
+    main.__spec__ = None
     try:
         yield
     finally:
-        if main is not None:
-            for key in ("__file__", "__spec__"):
-                if key in saved:
-                    setattr(main, key, saved[key])
+        main.__dict__.update(saved)
 
 
 def _context() -> mp.context.BaseContext:

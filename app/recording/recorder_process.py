@@ -41,7 +41,7 @@ def serve(conn: Connection, path: Path, urdf_path: Path, joint_names: list[str],
     for sig in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)):
         if sig is not None:
             signal.signal(sig, signal.SIG_IGN)  # the loop ends the recording, also after Ctrl-C
-    t0, w0 = time.process_time(), time.perf_counter()
+    t0 = time.process_time()
     try:
         recorder = Recorder(path, urdf_path, joint_names, finger_joints, flush_every=BLOCK_TICKS,
                             flush_interval_s=BLOCK_S, write_footer=write_footer, crash_window_s=WINDOW_S)
@@ -91,12 +91,12 @@ def serve(conn: Connection, path: Path, urdf_path: Path, joint_names: list[str],
                 failed = True
         if not closing:
             conn.send(("done", done_s))
-    summary: dict[str, float | str] = {"ticks": ticks, "synced_s": recorder.writer.synced_s}
+    summary: dict[str, float | str] = {"ticks": ticks}
     try:
         recorder.close()
     except Exception as exc:
         summary["error"] = str(exc)
-    summary["cpu_s"], summary["wall_s"] = time.process_time() - t0, time.perf_counter() - w0
+    summary["cpu_s"] = time.process_time() - t0
     if recorder.videos is not None:  # the camera encoders' CPU time [s] and frames
         summary["video_encode_s"], summary["video_frames"] = recorder.videos.encode_s, recorder.videos.frames
     with contextlib.suppress(OSError):  # the loop's process may be gone: the file is finished all the same

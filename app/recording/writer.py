@@ -9,7 +9,6 @@ were sent; the session's output guard reports :meth:`FileWriter.problem` and end
 from __future__ import annotations
 
 import threading
-import time
 from pathlib import Path
 
 import rerun as rr
@@ -32,7 +31,6 @@ class FileWriter:
         self.failure: str | None = None  # why the writer is taken for dead (None: it works)
         self._stalled_s = 0.0  # [s] wall time of the flush waits that timed out in a row
         self._blocks_sent = 0
-        self.synced_s = 0.0  # [s] wall time spent in sync() (handing blocks over and waiting for them)
         self._seen_size, self._blocks_at_growth = 0, 0  # the file's size [bytes] and blocks sent when it grew
 
     def sent_block(self) -> None:
@@ -44,7 +42,6 @@ class FileWriter:
         without waiting). Nothing is done once the writer is dead."""
         if self.failure is not None:
             return
-        t0 = time.perf_counter()
         try:
             self.rec.flush(timeout_sec=timeout_s)
             self._stalled_s = 0.0
@@ -55,8 +52,6 @@ class FileWriter:
             self._stalled_s += timeout_s
             if self._stalled_s >= STALL_LIMIT_S:
                 self.failure = f"the file writer wrote nothing for {self._stalled_s:.0f} s of waiting"
-        finally:
-            self.synced_s += time.perf_counter() - t0
 
     def problem(self, timeout_s: float) -> str | None:
         """Why the file stopped being written, or None while it is healthy; waits at most ``timeout_s`` [s] (a

@@ -154,6 +154,13 @@ class RecordingSink:
         self.recorder = recorder
         self._row: dict[str, np.ndarray] = {}
 
+    def _joints(self, q: np.ndarray, finger_travel_m: float) -> np.ndarray:
+        """The animated joints' values: the chain's angles [rad] (n,), then every finger at ``finger_travel_m`` [m]."""
+        joints = np.empty(len(q) + self.recorder.n_fingers)
+        joints[:len(q)] = q
+        joints[len(q):] = finger_travel_m
+        return joints
+
     def scalars(self, values: Mapping[str, np.ndarray]) -> None:
         self._row.update(values)
 
@@ -183,7 +190,7 @@ class RecordingSink:
         self.recorder.static_shapes(path, shapes)
 
     def arm_pose(self, time_s: float, q: np.ndarray, finger_travel_m: float) -> None:
-        self.recorder.arm_pose(time_s, np.concatenate([q, np.full(self.recorder.n_fingers, finger_travel_m)]))
+        self.recorder.arm_pose(time_s, self._joints(q, finger_travel_m))
 
     def static_text(self, path: str, text: str) -> None:
         self.recorder.static_text(path, text)
@@ -208,7 +215,7 @@ class RecordingSink:
         """Write this tick's row: the chain's joint angles [rad] (n,), every finger at ``finger_travel_m`` [m],
         and the scalars gathered since the last tick."""
         row, self._row = self._row, {}
-        self.recorder.tick(time_s, np.concatenate([q, np.full(self.recorder.n_fingers, finger_travel_m)]), row)
+        self.recorder.tick(time_s, self._joints(q, finger_travel_m), row)
 
     def problem(self) -> str | None:
         """Why the recording file stopped being written (Rerun's file writer ends on a write error and only logs
