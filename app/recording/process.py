@@ -2,8 +2,9 @@
 
 :class:`RecorderProcess` has the :class:`~app.recording.recorder.Recorder` methods a session uses. Each call is
 kept in order, and every ``SEND_INTERVAL_S`` (0.04 s) of simulated time the queued calls go to the recorder
-process in one message, each tick's row flattened into one array. So the loop pays ~40 us a tick instead of the
-Recorder's few hundred (Arrow blocks, Rerun's chunking, video encoding and the file writer run on the other core).
+process in one message, each tick's row flattened into one array and consecutive rows stacked into one block. So
+the loop pays ~70 us a tick instead of the Recorder's few hundred (Arrow blocks, Rerun's chunking, video encoding
+and the file writer run on the other core).
 The recorder process writes the same file a Recorder in the loop would. It ignores Ctrl-C, SIGTERM and SIGHUP and
 ends when told to or when the loop's process is gone: then it writes everything it received (a killed loop loses
 under 0.05 s) and finishes the file. Errors come back: a call the Recorder refused is raised at a later tick, and
@@ -87,6 +88,9 @@ class RecorderProcess:
             self._proc.start()
         child.close()
         self._calls: list[tuple[str, tuple]] = []
+        # the run of ticks not queued yet (one layout): times [s], layout id, layout (None: sent before), rows
+        self._run_times: list[float] = []
+        self._run_key, self._run_layout, self._run_rows = -1, None, []
         self._layouts: dict[tuple[int, tuple[str, ...], tuple[int, ...]], int] = {}  # row layout -> its id
         self._first_s: float | None = None  # [s] time of the first tick not sent yet
         self._sent_s = self._done_s = -np.inf  # [s] last tick sent / written by the recorder process
@@ -119,7 +123,15 @@ class RecorderProcess:
         return self._proc.pid
 
     def _queue(self, name: str, args: tuple) -> None:
+        self._end_run()
         self._calls.append((name, args))
+
+    def _end_run(self) -> None:
+        """Queue the ticks since the last call as one ``ticks`` call: their times, layout and rows as one 2-D array
+        (pickled at a fraction of the cost of one array per tick)."""
+        if self._run_rows:
+            self._calls.append(("ticks", (self._run_times, self._run_key, self._run_layout, np.stack(self._run_rows))))
+            self._run_times, self._run_rows = [], []
 
     def set_rate(self, record_hz: float, loop_hz: float) -> None:
         """:meth:`Recorder.set_rate` (checked here, so a bad ``--record-hz`` is refused at once)."""
@@ -138,7 +150,11 @@ class RecorderProcess:
         new = key is None
         if new:
             key = self._layouts[layout] = len(self._layouts)
-        self._calls.append(("tick", (time_s, key, layout if new else None, np.concatenate([joint_values, *arrays]))))
+        if key != self._run_key or new:
+            self._end_run()
+            self._run_key, self._run_layout = key, layout if new else None
+        self._run_times.append(time_s)
+        self._run_rows.append(np.concatenate([joint_values, *arrays]))
         if self._first_s is None:
             self._first_s = time_s
             if self._done_s == -np.inf:
@@ -157,6 +173,7 @@ class RecorderProcess:
         raise (ConfigError if kind == "config" else OutputError)(message)
 
     def _send(self) -> None:
+        self._end_run()
         calls, self._calls, self._first_s = self._calls, [], None
         if self._deaf:  # a recorder process that stopped answering or ended is sent nothing more
             return

@@ -61,24 +61,25 @@ def serve(conn: Connection, path: Path, urdf_path: Path, joint_names: list[str],
                 closing = True
                 break
             if failed and name != "problem":  # taken in, not written: the loop raises the first error
-                done_s = args[0] if name == "tick" else done_s
+                done_s = args[0][-1] if name == "ticks" else done_s
                 continue
             try:
-                if name == "tick":  # the arm's joint values, then every series, in one array
-                    time_s, key, layout, flat = args
+                if name == "ticks":  # per tick the arm's joint values, then every series: one row of a block
+                    times, key, layout, block = args
                     if layout is not None:
                         n_joints, paths, widths = layout
                         layouts[key] = (n_joints, paths, np.cumsum((n_joints, *widths)).tolist())
                     n_joints, paths, bounds = layouts[key]
-                    row = {p: flat[bounds[i]:bounds[i + 1]] for i, p in enumerate(paths)}
-                    recorder.tick(time_s, flat[:n_joints], row)
-                    ticks, done_s = ticks + 1, time_s
-                    if time_s >= check_s and not told:  # the writer's health, told to the loop at once
-                        check_s = time_s + CHECK_S
-                        why = recorder.problem(0.0)
-                        if why is not None:
-                            conn.send(("problem", why))
-                            told = True
+                    for time_s, flat in zip(times, block, strict=True):
+                        row = {p: flat[bounds[i]:bounds[i + 1]] for i, p in enumerate(paths)}
+                        recorder.tick(time_s, flat[:n_joints], row)
+                        ticks, done_s = ticks + 1, time_s
+                        if time_s >= check_s and not told:  # the writer's health, told to the loop at once
+                            check_s = time_s + CHECK_S
+                            why = recorder.problem(0.0)
+                            if why is not None:
+                                conn.send(("problem", why))
+                                told = True
                 elif name == "problem":
                     conn.send(("problem", recorder.problem(args[0])))
                 else:
@@ -89,6 +90,8 @@ def serve(conn: Connection, path: Path, urdf_path: Path, joint_names: list[str],
             except Exception as exc:  # a failed write or a broken writer: the loop ends the run with it
                 conn.send(("error", f"{type(exc).__name__}: {exc}"))
                 failed = True
+            if failed and name == "ticks":  # the rest of the block is taken in, not written
+                done_s = args[0][-1]
         if not closing:
             conn.send(("done", done_s))
     summary: dict[str, float | str] = {"ticks": ticks}

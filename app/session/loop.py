@@ -235,9 +235,10 @@ class Session:
                                   None if self.link is None else self.link.newest)
                 for hook in self.hooks:
                     hook.after_tick(ctx)
-        with timer.section("record"):
+        with timer.section("metrics"):  # the session's own figures (kept with or without a recording)
             self.metrics.add_tick(dx, kin.achieved_twist, kin.qd_true, result.limiter)
             self.metrics.add_latency(latency, cmd.enable)
+        with timer.section("record"):
             if ctx is not None and self._recording:
                 self._record(ctx)
         timer.end_tick()

@@ -50,28 +50,43 @@ class IdealActuators(Actuator):
         self._neg_bound = -self.bound
         self.tau = np.zeros(self.model.nv)
         self.q_ref = sim.joint_state().q  # (n,) [rad] chain position reference, integrated from qd_ref
-        self._qd_chain = self.qd_ref[self.chain]  # (n,) the chain's part of qd_ref
-        self._accel = np.zeros(self.model.nv)  # the per-step scratch of the RNEA acceleration (no allocation)
+        # the per-step path works on plain floats (see before_step): the chain's indices and references as lists
+        self._chain_list = self.chain.tolist()
+        self._qd_ref = self.qd_ref.tolist()
+        self._state_ids = (sim.arm_id, sim.full_ids)
 
     def command(self, cmd: JointCommand) -> None:
         self.qd_ref[self.chain] = cmd.qd
         self.qd_ref[self.fingers] = cmd.gripper * self.gripper.speed_mps
-        self._qd_chain = self.qd_ref[self.chain]
+        self._qd_ref = self.qd_ref.tolist()
 
     def before_step(self, sim: Sim) -> None:
-        q, qd = sim.full_state()
-        q_chain = q[self.chain]
-        q_ref = self.q_ref + self._qd_chain * sim.dt_s
-        np.minimum(np.maximum(q_ref, q_chain - self.max_lag_rad, out=q_ref), q_chain + self.max_lag_rad, out=q_ref)
-        self.q_ref = q_ref
-        accel = self._accel  # (qd_ref + k (q_ref - q) - qd) / dt, in place, the same arithmetic as before
-        np.copyto(accel, self.qd_ref)
-        accel[self.chain] += self.position_gain_per_s * (q_ref - q_chain)
-        accel -= qd
-        accel /= sim.dt_s
-        tau = pin.rnea(self.model, self.data, q, qd, accel)
+        # plain floats element by element: on nine joints the fixed cost of numpy calls is most of the work, and
+        # the arithmetic (each operation rounded once, in the same order) is the vectorised version's to the bit
+        states = sim.client.getJointStates(*self._state_ids)
+        q = [s[0] for s in states]
+        qd = [s[1] for s in states]
+        accel = [(r - v) / sim.dt_s for r, v in zip(self._qd_ref, qd, strict=True)]
+        q_ref, dt, lag, gain, qd_ref = self._q_ref, sim.dt_s, self.max_lag_rad, self.position_gain_per_s, self._qd_ref
+        for i, j in enumerate(self._chain_list):  # q_ref integrated from qd_ref, at most max_lag_rad from q
+            now = q[j]
+            ref = q_ref[i] + qd_ref[j] * dt
+            low, high = now - lag, now + lag
+            ref = high if ref > high else low if ref < low else ref
+            q_ref[i] = ref
+            accel[j] = (qd_ref[j] + gain * (ref - now) - qd[j]) / dt
+        tau = pin.rnea(self.model, self.data, np.array(q), np.array(qd), np.array(accel))
         self.tau = np.minimum(np.maximum(tau, self._neg_bound), self.bound)  # a new array: telemetry keeps the old
         sim.set_full_torques(self.tau)
+
+    @property
+    def q_ref(self) -> np.ndarray:
+        """The chain's position reference [rad] (n,), integrated from the commanded speeds."""
+        return np.array(self._q_ref)
+
+    @q_ref.setter
+    def q_ref(self, value: np.ndarray) -> None:
+        self._q_ref = np.asarray(value, dtype=float).tolist()
 
     def telemetry(self) -> dict[str, np.ndarray]:
         return {"joints/torque": self.tau[self.chain]}
