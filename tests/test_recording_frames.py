@@ -17,9 +17,11 @@ from app.operator.cameras import PRESETS
 from app.operator.hooks import build_hooks
 from app.recording.arm import WORLD_FRAME
 from app.recording.frames import TransformGraph
+from app.recording.read import read_series
 from app.recording.recorder import Recorder
+from app.recording.urdf_kinematics import link_origins, quat_mul, rotate
 from app.session.loop import Session
-from tests.conftest import IIWA_URDF
+from tests.conftest import HMM_URDF, IIWA_URDF
 from worlds import world_names
 
 
@@ -93,34 +95,142 @@ def test_every_body_and_the_arm_stand_where_they_start_from_t0(tmp_path: Path) -
     first: dict[str, int] = {}
     for chunk in RrdReader(rrd).stream():
         batch = chunk.to_record_batch()
-        moves = {"Transform3D:translation", "Transform3D:quaternion"} & set(batch.schema.names)
-        if "sim_time" in batch.schema.names and moves:
+        moves = {"Transform3D:translation", "Transform3D:quaternion", "Transform3D:rotation_axis_angle"}
+        if "sim_time" in batch.schema.names and moves & set(batch.schema.names):
             t0 = min(batch.column("sim_time").cast("int64").to_pylist())
             first[chunk.entity_path] = min(first.get(chunk.entity_path, t0), t0)
     moving = [p for p in first if p.startswith("/world/chain/")]
     assert moving and all(first[p] == 0 for p in moving)  # [ns] not only from the first tick on
     arm = [p for p in first if p.startswith("/arm/joint_transforms/")]
     assert len(arm) == 9 and all(first[p] == 0 for p in arm)  # 7 chain joints and 2 fingers, from t = 0
+    assert all(p.endswith("/q") for p in arm)  # the joints' motions; their origins are static
 
 
-def test_every_arm_row_names_its_frames_and_each_frame_has_one_source(tmp_path: Path) -> None:
-    """Rerun takes a transform row's frames from that row alone (a row without them moves the entity's own
-    frame, and the arm would stand still in the viewer), and two entities may not both define a link's frame."""
-    rrd = _record(tmp_path, "empty", "none")
-    sources: dict[str, set[str]] = {}
-    rows = 0
+# -- the arm as the viewer resolves it ---------------------------------------------------------------------------
+
+def _quat_axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    return np.array([*(axis * np.sin(angle / 2)), np.cos(angle / 2)])
+
+
+def _transform_rows(rrd: Path) -> dict[str, list[tuple[int | None, dict]]]:
+    """Every Transform3D row of the recording: entity -> [(time [ns], None when static; its components)]."""
+    names = ("translation", "quaternion", "rotation_axis_angle", "parent_frame", "child_frame")
+    rows: dict[str, list[tuple[int | None, dict]]] = {}
     for chunk in RrdReader(rrd).stream():
         batch = chunk.to_record_batch()
-        if "Transform3D:child_frame" not in batch.schema.names:
+        present = [n for n in names if f"Transform3D:{n}" in batch.schema.names]
+        if not present:
             continue
-        children = batch.column("Transform3D:child_frame").to_pylist()
-        for child in children:
-            if child:
-                sources.setdefault(child[0], set()).add(chunk.entity_path)
-        if chunk.entity_path.startswith("/arm/joint_transforms/") and "sim_time" in batch.schema.names:
-            for name in ("Transform3D:quaternion", "Transform3D:translation"):
-                moved = batch.column(name).to_pylist()
-                assert all(c for c, m in zip(children, moved, strict=True) if m), chunk.entity_path
-            rows += batch.num_rows
-    assert rows >= 9 * 30  # every joint, every tick of 0.3 s
+        times = (batch.column("sim_time").cast("int64").to_pylist() if "sim_time" in batch.schema.names
+                 else [None] * batch.num_rows)
+        columns = {n: batch.column(f"Transform3D:{n}").to_pylist() for n in present}
+        for i, t in enumerate(times):
+            row = {n: columns[n][i][0] for n in present if columns[n][i]}
+            if row:
+                rows.setdefault(chunk.entity_path, []).append((t, row))
+    return rows
+
+
+def _frame_poses(rows: dict[str, list[tuple[int | None, dict]]], t_ns: int) -> dict[str, tuple]:
+    """Each frame's (parent frame, translation, xyzw quaternion) at ``t_ns`` by Rerun's rules: a static row wins,
+    else the latest row at or before the time; a row without frames relates its entity's implicit frame to its
+    parent entity's; its transform is translation, then the axis-angle rotation, then the quaternion."""
+    out = {}
+    for entity, entity_rows in rows.items():
+        static = [r for t, r in entity_rows if t is None]
+        timed = [(t, r) for t, r in entity_rows if t is not None and t <= t_ns]
+        if not static and not timed:
+            continue
+        row = static[-1] if static else max(timed, key=lambda x: x[0])[1]
+        child = row.get("child_frame") or f"tf#{entity}"
+        parent = row.get("parent_frame") or f"tf#{entity.rsplit('/', 1)[0] or '/'}"
+        quat = np.array([0.0, 0.0, 0.0, 1.0])
+        if "rotation_axis_angle" in row:
+            quat = _quat_axis_angle(row["rotation_axis_angle"]["axis"], row["rotation_axis_angle"]["angle"])
+        if "quaternion" in row:
+            quat = quat_mul(quat, np.array(row["quaternion"]))
+        out[child] = (parent, np.array(row.get("translation", [0.0, 0.0, 0.0])), quat)
+    return out
+
+
+def _world_position(poses: dict[str, tuple], frame: str) -> np.ndarray:
+    """The origin of ``frame`` in the world frame (implicit frames without a transform sit on their parent's)."""
+    position, quat = np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0])
+    while frame != WORLD_FRAME:
+        if frame in poses:
+            frame, t, q = poses[frame]
+        elif frame.startswith("tf#/"):
+            frame, t, q = f"tf#{frame[3:].rsplit('/', 1)[0] or '/'}", np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0])
+        else:
+            raise AssertionError(f"frame {frame} reaches no world frame")
+        position, quat = t + rotate(q, position), quat_mul(q, quat)
+    return position
+
+
+def test_the_recorded_arm_puts_every_link_where_the_urdf_does_and_a_joint_at_rest_gets_no_rows(tmp_path) -> None:
+    """Every link's frame, composed from the recording's transforms as the viewer does it (static origins, the
+    joints' motion rows, the links joined to them), is where the URDF's kinematics puts it at each tick; a joint
+    whose value repeats gets no row and still stands where its last row put it."""
+    tree = UrdfTree.from_file_path(HMM_URDF)
+    chain = [j.name for j in tree.joints() if j.joint_type == "revolute"]
+    fingers = [j.name for j in tree.joints() if j.joint_type == "prismatic"]
+    rrd = tmp_path / "arm.rrd"
+    rec = Recorder(rrd, HMM_URDF, chain, fingers)
+    rng = np.random.default_rng(3)
+    values = np.cumsum(rng.normal(scale=0.05, size=(40, len(chain) + len(fingers))), axis=0)
+    values[:, len(chain):] = np.abs(values[:, len(chain):]) / 10  # finger travel [m]
+    values[10:30, 2] = values[10, 2]  # upper_arm_roll at rest for 20 ticks
+    values[:, len(chain):] = values[0, len(chain):]  # the fingers never move
+    for i, v in enumerate(values):
+        rec.tick(0.01 * i, v, {"/telemetry/joints/q": v[:len(chain)]})
+    rec.close()
+    rows = _transform_rows(rrd)
+    assert len(rows["/arm/joint_transforms/shoulder_yaw/q"]) == 40
+    assert len(rows["/arm/joint_transforms/upper_arm_roll/q"]) == 40 - 19  # none while at rest
+    assert len(rows["/arm/joint_transforms/left_finger_joint/q"]) == 1
+    assert not any("child_frame" in r for t, r in rows["/arm/joint_transforms/elbow/q"])  # the value only
+    for i in (0, 5, 15, 29, 39):
+        poses = _frame_poses(rows, round(i * 0.01 * 1e9))
+        expected = link_origins(tree, dict(zip(chain + fingers, values[i], strict=True)))
+        for link, origin in expected.items():
+            np.testing.assert_allclose(_world_position(poses, link), origin, atol=1e-5, err_msg=f"{link} at {i}")
+    graph = TransformGraph.from_rrd(rrd)
+    assert graph.unreachable() == {}
+    assert {graph.root(link) for link in expected} == {WORLD_FRAME}
+
+
+def test_each_frame_has_one_source(tmp_path: Path) -> None:
+    """Two entities may not both define a frame (the viewer would pick one): every named or implicit frame a
+    transform joins to its parent is joined by one entity."""
+    rrd = _record(tmp_path, "empty", "none")
+    sources: dict[str, set[str]] = {}
+    for entity, entity_rows in _transform_rows(rrd).items():
+        for _, row in entity_rows:
+            sources.setdefault(row.get("child_frame") or f"tf#{entity}", set()).add(entity)
     assert {frame: paths for frame, paths in sources.items() if len(paths) > 1} == {}
+    assert sources["turret"] == {"/arm/joint_transforms/shoulder_yaw/q/turret"}
+
+
+def test_a_body_at_rest_gets_no_rows_and_stays_where_it_was(tmp_path: Path) -> None:
+    """A moving body's pose is written only when it changes (exactly, in float32): at rest it costs no rows, and
+    the latest row before any time is its pose then; the series beside it keep a row every tick."""
+    rrd = tmp_path / "bodies.rrd"
+    rec = Recorder(rrd, HMM_URDF, [j.name for j in UrdfTree.from_file_path(HMM_URDF).joints()
+                                   if j.joint_type == "revolute"], [])
+    poses = []
+    for i in range(50):
+        x = 0.01 * min(i, 20)  # moves for 20 ticks, then rests
+        poses.append((x, 0.0, 0.5))
+        rec.body_pose("/world/box", 0.01 * i, (x, 0.0, 0.5), (0.0, 0.0, 0.0, 1.0))
+        rec.body_pose("/world/still", 0.01 * i, (1.0, 2.0, 0.0), (0.0, 0.0, 0.0, 1.0))
+        rec.tick(0.01 * i, np.zeros(7), {"/telemetry/task/progress": np.array([0.0])})
+    rec.close()
+    rows = _transform_rows(rrd)
+    assert len(rows["/world/box"]) == 21 and len(rows["/world/still"]) == 1
+    for i in (0, 10, 20, 21, 35, 49):
+        frames = _frame_poses(rows, round(i * 0.01 * 1e9))
+        np.testing.assert_allclose(_world_position(frames, "tf#/world/box"), poses[i], atol=1e-6)
+        np.testing.assert_allclose(_world_position(frames, "tf#/world/still"), (1.0, 2.0, 0.0))
+    times, _ = read_series(rrd, ["/telemetry/task/progress"])["/telemetry/task/progress"]
+    assert len(times) == 50

@@ -57,8 +57,10 @@ def test_the_columnar_layout_keeps_gaps_and_values(tmp_path: Path) -> None:
             values["/telemetry/latency/video_s"] = np.array([0.1 * tick])
         block.add(0.01 * tick, None, values)
         if block.rows == 8:
-            rec.send_record_batch(block.take())
-    rec.send_record_batch(block.take())
+            for batch in block.take():
+                rec.send_record_batch(batch)
+    for batch in block.take():
+        rec.send_record_batch(batch)
     rec.flush()
     rec.disconnect()
     series = read_series(rrd)

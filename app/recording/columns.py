@@ -1,5 +1,6 @@
-"""Per-tick telemetry as columns: where each series is stored, and the preallocated block of ticks that is sent
-as one Arrow record batch (one ``send_record_batch`` call per block for every series and moving body).
+"""Per-tick telemetry as columns: where each series is stored, and the block of ticks that is sent as a few Arrow
+record batches (one ``send_record_batch`` call for every series and the entities with a row each tick, one more
+for each moving body or arm joint whose pose or value repeated and is left out).
 
 A series has a *path* (``/telemetry/joints/q``, the name docs/recording.md and every reader use). It is stored as
 the custom component ``series:<rest>`` of the wide entity named by the path's first segment (``/telemetry``,
@@ -83,14 +84,14 @@ def time_column(times_ns: np.ndarray) -> tuple[pa.Field, pa.Array]:
 
 
 class TelemetryBlock:
-    """Up to ``capacity`` ticks of series rows and moving-body poses, sent as one record batch.
+    """Up to ``capacity`` ticks of series rows, arm joint values and moving-body poses, sent as record batches.
 
     A tick costs one list append; :meth:`take` stacks each series' rows (one float32 column per series) when
     the block is sent.
 
     Args:
         capacity: most ticks a block holds (the recorder sends it before it fills).
-        arm: the arm's joint transforms, written for every row from its joint values (None: no arm).
+        arm: the arm's joint transforms, written from the rows' joint values where they changed (None: no arm).
         widths: where the values per row of every series seen are kept (default: a new dict); the recorder
             passes its layout's, so the series are found once.
     """
@@ -107,6 +108,7 @@ class TelemetryBlock:
         self.widths: dict[str, int] = {} if widths is None else widths  # values per row of every series seen
         self._fields: dict[str, pa.Field] = {}
         self._schemas: dict[tuple[str, ...], pa.Schema] = {}
+        self._last_pose: dict[str, np.ndarray] = {}  # entity -> its last pose written (float32 (7,))
 
     @property
     def rows(self) -> int:
@@ -135,14 +137,27 @@ class TelemetryBlock:
         self._rows.append(values)
         self._poses.append(poses or {})
 
-    def take(self) -> pa.RecordBatch | None:
-        """The block's rows (arm, series, body poses) as one record batch (None when empty), and an empty block
-        for the next ticks."""
+    def take(self) -> list[pa.RecordBatch]:
+        """The block's rows (arm, series, body poses) as record batches (none when empty), and an empty block for
+        the next ticks. The series and every entity with a row each tick share one batch; an entity with rows
+        left out (its pose or joint value repeated exactly, or a row without one) gets a batch of its own
+        rows, so a body or joint at rest costs no rows at all (Rerun keeps a null row, with its row id and
+        time)."""
         rows, poses, n = self._rows, self._poses, len(self._rows)
         if n == 0:
-            return None
-        field, times = time_column(np.round(np.asarray(self._times_s) * 1e9).astype(np.int64))
+            return []
+        times_ns = np.round(np.asarray(self._times_s) * 1e9).astype(np.int64)
+        field, times = time_column(times_ns)
         fields, arrays = [field], [times]
+        own: list[tuple[np.ndarray, list[pa.Field], list[pa.Array]]] = []  # (rows kept, fields, arrays)
+
+        def add(keep: np.ndarray, more_fields: list[pa.Field], more_arrays: list[pa.Array]) -> None:
+            if len(keep) == n and keep.all():
+                fields.extend(more_fields)
+                arrays.extend(more_arrays)
+            elif keep.any():
+                own.append((keep, more_fields, more_arrays))
+
         keys = rows[0].keys()
         uniform = all(r.keys() == keys for r in rows)
         paths = list(keys) if uniform else list(dict.fromkeys(k for r in rows for k in r))
@@ -166,23 +181,32 @@ class TelemetryBlock:
             start += n * width
         for entity in dict.fromkeys(e for p in poses for e in p):
             present = np.array([entity in p for p in poses])
-            pose = np.array([p.get(entity, _REST) for p in poses], dtype=np.float32)  # (n, 7)
-            more_fields, more_arrays = transform_columns(entity, pose[:, :3], pose[:, 3:], present=present)
-            fields += more_fields
-            arrays += more_arrays
+            pose = np.array([p[entity] for p in poses if entity in p], dtype=np.float32)  # (k, 7)
+            changed = _changed(pose, self._last_pose.get(entity))
+            self._last_pose[entity] = pose[-1]
+            keep = present.copy()
+            keep[present] = changed
+            add(keep, *transform_columns(entity, pose[changed, :3], pose[changed, 3:]))
         if self.arm is not None and any(q is not None for q in self._joints):
             present = np.array([q is not None for q in self._joints])
-            rest = np.zeros(self.arm.kinematics.count)
-            more_fields, more_arrays = self.arm.columns(np.vstack([rest if q is None else q for q in self._joints]),
-                                                        None if present.all() else present)
-            fields += more_fields
-            arrays += more_arrays
+            for changed, more_fields, more_arrays in self.arm.columns(np.vstack([q for q in self._joints
+                                                                                 if q is not None])):
+                keep = present.copy()
+                keep[present] = changed
+                add(keep, more_fields, more_arrays)
         self._times_s, self._joints, self._rows, self._poses = [], [], [], []
+        batches = [self._batch(fields, arrays)] if len(fields) > 1 else []
+        for keep, more_fields, more_arrays in own:
+            field, times = time_column(times_ns[keep])
+            batches.append(self._batch([field, *more_fields], [times, *more_arrays]))
+        return batches
+
+    def _batch(self, fields: list[pa.Field], arrays: list[pa.Array]) -> pa.RecordBatch:
         key = tuple(f.name for f in fields)
         schema = self._schemas.get(key)
         if schema is None:  # a schema with metadata costs more than the batch, and the set rarely changes
             schema = self._schemas[key] = pa.schema(fields)
-        return pa.RecordBatch.from_arrays(arrays, schema=schema) if len(fields) > 1 else None
+        return pa.RecordBatch.from_arrays(arrays, schema=schema)
 
     def _field(self, path: str) -> pa.Field:
         field = self._fields.get(path)
@@ -192,36 +216,55 @@ class TelemetryBlock:
         return field
 
 
-def frame_columns(entity: str, parent: str, child: str, n: int, present: np.ndarray | None = None
-                  ) -> tuple[list[pa.Field], list[pa.Array]]:
-    """The Transform3D ``parent_frame`` and ``child_frame`` columns of ``entity`` for ``n`` rows, null where
-    ``present`` is False (Rerun takes a row's frames from that row only, so every row names them)."""
-    fields, arrays = [], []
-    for component, frame in (("Transform3D:parent_frame", parent), ("Transform3D:child_frame", child)):
-        field = _TRANSFORM_FIELDS.get((entity, component))
-        if field is None:
-            field = _TRANSFORM_FIELDS[entity, component] = _field(entity, component, pa.string(), _TRANSFORM,
-                                                                  "rerun.components.TransformFrameId")
-        flat = _FRAMES.get((frame, n))
-        if flat is None:
-            flat = _FRAMES[frame, n] = pa.array([frame] * n, type=pa.string())
-        fields.append(field)
-        arrays.append(_lists(n, 1, flat, present))
-    return fields, arrays
+def _changed(values: np.ndarray, last: np.ndarray | None) -> np.ndarray:
+    """Which rows of ``values`` (T, k) differ from the row before (the first: from ``last``, (k,) or None)."""
+    before = np.empty_like(values)
+    before[1:] = values[:-1]
+    if last is None:
+        before[0] = np.nan  # the first row is always written
+    else:
+        before[0] = last
+    return (values != before).any(axis=1)
 
 
-_FRAMES: dict[tuple[str, int], pa.Array] = {}
+def axis_angle_columns(entity: str, axis: np.ndarray, angles: np.ndarray) -> tuple[list[pa.Field], list[pa.Array]]:
+    """The Transform3D ``rotation_axis_angle`` column of ``entity``: a rotation by each of ``angles`` (N,) [rad]
+    about ``axis`` (3,)."""
+    field = _TRANSFORM_FIELDS.get((entity, "axis_angle"))
+    if field is None:
+        field = _TRANSFORM_FIELDS[entity, "axis_angle"] = _field(
+            entity, "Transform3D:rotation_axis_angle", _AXIS_ANGLE, _TRANSFORM, "rerun.components.RotationAxisAngle")
+    n = len(angles)
+    axes = pa.FixedSizeListArray.from_arrays(pa.array(np.tile(np.asarray(axis, dtype=np.float32), n)),
+                                             type=_AXIS_ANGLE.field("axis").type)
+    values = pa.StructArray.from_arrays([axes, pa.array(np.asarray(angles, dtype=np.float32))],
+                                        fields=list(_AXIS_ANGLE))
+    return [field], [_lists(n, 1, values)]
+
+
+_AXIS_ANGLE = pa.struct([pa.field("axis", pa.list_(pa.field("item", pa.float32(), nullable=False), 3), nullable=False),
+                         pa.field("angle", pa.float32(), nullable=False)])
 
 
 class ArmColumns:
-    """The arm's joint transforms, one entity per animated joint (``<root>/<joint>``): every row holds the whole
-    transform, its translation, quaternion and frames (Rerun resolves a row's frames from that row alone: a
-    quaternion logged without them would move the entity's own frame, not the link). Constant columns cost little
-    once compressed. :meth:`static` gives the joints that are not animated (the tool frame), logged once."""
+    """The arm's joint transforms, three entities per animated joint under ``<root>/<joint>``:
+
+    - ``<root>/<joint>``: the joint's origin in its parent link's frame (static; parent frame: the parent link),
+    - ``<root>/<joint>/q``: the joint's motion at each recorded tick, its value only: a rotation about the
+      joint axis (revolute) or a translation along it (prismatic), in the implicit frame of the entity (a row
+      names no frames, so it moves ``tf#<root>/<joint>/q`` against ``tf#<root>/<joint>``),
+    - ``<root>/<joint>/q/<child link>``: joins the child link's frame to that motion (static, identity).
+
+    So a row is a few bytes, and a joint whose value repeats exactly gets no row (Rerun's latest-at keeps the
+    last one). :meth:`static` gives the joints that are not animated (the tool frame), logged once as a whole
+    transform from the parent link's frame to the child link's.
+    """
 
     def __init__(self, kinematics: JointKinematics, names: Sequence[str], root: str) -> None:
         self.kinematics = kinematics
         self.entities = [f"{root}/{name}" for name in names]
+        self.motions = [f"{entity}/q" for entity in self.entities]
+        self._last: np.ndarray | None = None  # the last joint values written (float32 (J,))
 
     def static(self) -> list[tuple[str, dict[str, object]]]:
         """(entity, Transform3D fields) of each joint's whole transform at zero: to log once, statically, for
@@ -231,20 +274,36 @@ class ArmColumns:
         return [(entity, {"parent_frame": k.parents[j], "child_frame": k.children[j], "quaternion": quat[0, j],
                           "translation": translation[0, j]}) for j, entity in enumerate(self.entities)]
 
-    def columns(self, values: np.ndarray, present: np.ndarray | None) -> tuple[list[pa.Field], list[pa.Array]]:
-        """Every joint's transform for joint values (T, J) [rad or m], null where not ``present``."""
+    def frames(self) -> list[tuple[str, dict[str, object]]]:
+        """(entity, Transform3D fields) to log once, statically, for animated joints: each joint's origin (from
+        its parent link's frame) and the join of its child link's frame to its motion."""
         k = self.kinematics
-        translation, quat = k.transforms(values)  # (T, J, 3), (T, J, 4)
-        fields, arrays = [], []
-        for j, entity in enumerate(self.entities):
-            for more_fields, more_arrays in (transform_columns(entity, translation[:, j], quat[:, j], present=present),
-                                             frame_columns(entity, k.parents[j], k.children[j], len(values), present)):
-                fields += more_fields
-                arrays += more_arrays
-        return fields, arrays
+        out: list[tuple[str, dict[str, object]]] = []
+        for j, (entity, motion) in enumerate(zip(self.entities, self.motions, strict=True)):
+            out.append((entity, {"parent_frame": k.parents[j], "child_frame": f"tf#{entity}",
+                                 "translation": k.origin[j], "quaternion": k.origin_quat[j]}))
+            out.append((f"{motion}/{k.children[j]}", {"parent_frame": f"tf#{motion}", "child_frame": k.children[j]}))
+        return out
+
+    def columns(self, values: np.ndarray) -> list[tuple[np.ndarray, list[pa.Field], list[pa.Array]]]:
+        """Per joint, for joint values (T, J) [rad or m]: (the rows written (T,) bool: those whose value differs
+        from the one before, fields, columns of those rows)."""
+        k = self.kinematics
+        values = np.where(k.moving, values, 0.0).astype(np.float32)
+        out = []
+        for j, motion in enumerate(self.motions):
+            changed = _changed(values[:, j:j + 1], None if self._last is None else self._last[j:j + 1])
+            if not changed.any():
+                continue
+            kept = values[changed, j]
+            if k.prismatic[j]:
+                out.append((changed, *transform_columns(motion, kept[:, None] * k.axis[j].astype(np.float32))))
+            else:
+                out.append((changed, *axis_angle_columns(motion, k.axis[j], kept)))
+        self._last = values[-1]
+        return out
 
 
-_REST = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # a pose for rows without one (masked)
 _OFFSETS: dict[tuple[int, int], pa.Array] = {}
 
 

@@ -3,8 +3,8 @@
 
 Per-tick values are kept in a block (:class:`~app.recording.columns.TelemetryBlock`): every series as a column
 of a few wide entities, the arm's joints and the moving world bodies' poses beside them. Once per
-``flush_interval_s`` of simulated time (0.06 s) the block goes out as one record batch and is handed to the file
-writer; the loop waits for the writer only when the block's first row is almost 0.1 s old (by then it is mostly
+``flush_interval_s`` of simulated time (0.06 s) the block goes out as a few record batches and is handed to the
+file writer; the loop waits for the writer only when the block's first row is almost 0.1 s old (by then it is mostly
 written), so a SIGKILL loses under 0.1 s of data and the loop pays a few Rerun calls per block instead of
 several per tick. At the first tick the review layout of what the
 recording holds is sent (:mod:`app.recording.blueprint`), framed on the arm, the world bodies and the cameras;
@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 
 __all__ = ["ARM_ENTITY", "JointKinematics", "Recorder", "default_blueprint"]
 
-ARM_ENTITY = "/arm/joint_transforms"  # /arm/joint_transforms/<joint>: one entity per joint
+ARM_ENTITY = "/arm/joint_transforms"  # /arm/joint_transforms/<joint>[/q]: origin and motion of each joint
 SYNC_TIMEOUT_S = 0.05  # [s] wall time a periodic flush may wait for the file writer
 CRASH_WINDOW_S = 0.1  # [s] most simulated time a SIGKILL may lose
 SCALARS_DESCRIPTOR = rr.Scalars.descriptor_scalars()
@@ -102,7 +102,7 @@ class Recorder:
         arm = ArmColumns(self._kinematics, self._animated, ARM_ENTITY)
         still = [j.name for j in self.arm.tree.joints() if j.name not in self._animated]  # e.g. the tool frame
         held = ArmColumns(JointKinematics(self.arm.tree, still), still, ARM_ENTITY).static() if still else []
-        for entity, fields in held:
+        for entity, fields in [*arm.frames(), *held]:
             self.rec.log(entity, rr.Transform3D.from_fields(**fields), static=True)
         self._block = TelemetryBlock(flush_every, arm, self.contents.widths)  # the layout's widths, filled by it
         self._poses: dict[float, dict[str, tuple[float, ...]]] = {}  # time [s] -> moving bodies' poses not yet kept
@@ -305,9 +305,10 @@ class Recorder:
 
     def flush(self) -> None:
         """Send everything buffered: the block (arm, series, body poses) and the state bands."""
-        batch = self._block.take()
-        if batch is not None:
+        batches = self._block.take()
+        for batch in batches:
             self.rec.send_record_batch(batch)
+        if batches:
             self.writer.sent_block()
         self._send_bands()
 
