@@ -1,19 +1,21 @@
 """Recordings are read back by series path whatever their layout: the columnar one (series as components of a few
-wide entities) and the older one (one Scalars entity per series); rows without a value stay out, a series that
-changes its length is refused with a clear error, and the review layout of an older recording still points at its
-own entities."""
+wide entities, each row one fixed-size list), the columnar one before that (each row a list of scalars) and the
+oldest (one Scalars entity per series); rows without a value stay out, a series that changes its length is refused
+with a clear error, and the review layout of an older recording still points at its own entities."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pytest
 import rerun as rr
+from rerun.chunk import RrdReader
 
 from app.core.errors import ConfigError
 from app.recording.blueprint import review_blueprint
-from app.recording.columns import TelemetryBlock, split
+from app.recording.columns import TelemetryBlock, split, time_column
 from app.recording.content import ReviewContent
 from app.recording.read import read_series
 from app.tools.report import load_sessions
@@ -101,3 +103,65 @@ def test_an_older_recordings_layout_points_at_its_own_entities() -> None:
 
     assert "/telemetry/joints/q" in contents(old) and "/telemetry" not in contents(old)
     assert "/telemetry" in contents(new) and "/telemetry/joints/q" not in contents(new)
+
+
+def _list_rows(path: Path, times: np.ndarray, q: np.ndarray) -> None:
+    """A recording as sessions wrote the columnar layout before fixed-size rows: each row a list of scalars."""
+    meta = {"rerun:kind": "data", "rerun:entity_path": "/telemetry", "rerun:component": "series:joints/q",
+            "rerun:archetype": "series"}
+    values = pa.ListArray.from_arrays(pa.array(np.arange(len(q) + 1, dtype=np.int32) * q.shape[1]),
+                                      pa.array(q.ravel().astype(np.float32)))
+    field, column = time_column(np.round(times * 1e9).astype(np.int64))
+    batch = pa.RecordBatch.from_arrays([column, values], schema=pa.schema(
+        [field, pa.field("/telemetry:series:joints/q", values.type, metadata=meta)]))
+    rec = rr.RecordingStream("hmm_teleop")
+    rec.save(path)
+    rec.send_record_batch(batch)
+    rec.flush()
+    rec.disconnect()
+
+
+def test_both_columnar_layouts_read_the_same_and_plot_through_their_own_mapping(tmp_path: Path) -> None:
+    times = np.arange(40) * 0.01
+    q = np.random.default_rng(2).normal(size=(40, 7))
+    _list_rows(tmp_path / "lists.rrd", times, q)
+    block = TelemetryBlock(capacity=64)
+    for t, row in zip(times, q, strict=True):
+        block.add(float(t), None, {"/telemetry/joints/q": row})
+    rec = rr.RecordingStream("hmm_teleop")
+    rec.save(tmp_path / "fixed.rrd")
+    for batch in block.take():
+        assert batch.schema.field("/telemetry:series:joints/q").type.value_type == pa.list_(
+            pa.field("item", pa.float32(), nullable=False), 7)  # one fixed-size list a row
+        rec.send_record_batch(batch)
+    rec.flush()
+    rec.disconnect()
+    old, new = (read_series(tmp_path / name)["/telemetry/joints/q"] for name in ("lists.rrd", "fixed.rrd"))
+    np.testing.assert_array_equal(old[0], new[0])
+    np.testing.assert_array_equal(old[1], new[1])
+    np.testing.assert_allclose(new[1], q, rtol=1e-6)
+    # the layout selects a fixed-size row's items; a list of scalars is mapped as it is (older recordings)
+    assert not ReviewContent.from_json('{"telemetry": "columns"}').fixed_rows
+    assert ReviewContent.from_json(ReviewContent(columns=True, fixed_rows=True).to_json()).fixed_rows
+    series = {"/telemetry/joints/q": 7}
+    for fixed, selector in ((True, "[]"), (False, None)):
+        layout = tmp_path / f"layout_{fixed}.rrd"
+        rec = rr.RecordingStream("hmm_teleop")
+        rec.save(layout)
+        rec.send_blueprint(review_blueprint(ReviewContent(series=series, columns=True, fixed_rows=fixed)))
+        rec.flush()
+        rec.disconnect()
+        assert _selectors(layout) == {selector}
+
+
+def _selectors(rrd: Path) -> set[str | None]:
+    """The selectors of every component mapping in the recording's layouts."""
+    reader = RrdReader(rrd)
+    found: set[str | None] = set()
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            batch = chunk.to_record_batch()
+            if "VisualizerInstruction:component_map" in batch.schema.names:
+                for row in batch.column("VisualizerInstruction:component_map").to_pylist():
+                    found.update(m.get("selector") or None for m in row or [])
+    return found

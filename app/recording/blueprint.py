@@ -75,7 +75,8 @@ class _Panels:
                     continue
                 entity, component = split(p)
                 mapping = VisualizerComponentMapping(SCALARS, ComponentSourceKind.SourceComponent,
-                                                     source_component=component)
+                                                     source_component=component,
+                                                     selector="[]" if self.content.fixed_rows else None)
                 overrides.setdefault(entity, []).append(self.lines(p, visible.get(p)).visualizer(mappings=[mapping]))
             contents, origin = list(overrides), posixpath.commonpath(list(overrides) or ["/"])
         else:  # an older recording: one entity per series
@@ -212,5 +213,5 @@ def default_blueprint(cameras: tuple[str, ...] = ()) -> rrb.Blueprint:
     """The review layout before the recording knows its content: the standard series and ``cameras``
     (the recorder sends the layout of what it holds at the first tick)."""
     standard = dict.fromkeys(set(FIXED) - {"/telemetry/latency/video_s"}, 1)
-    return review_blueprint(ReviewContent(cameras=tuple(cameras), series=standard, columns=True))
+    return review_blueprint(ReviewContent(cameras=tuple(cameras), series=standard, columns=True, fixed_rows=True))
 

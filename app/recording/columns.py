@@ -6,8 +6,10 @@ A series has a *path* (``/telemetry/joints/q``, the name docs/recording.md and e
 the custom component ``series:<rest>`` of the wide entity named by the path's first segment (``/telemetry``,
 ``/input``, ``/feedback``): ``/telemetry/joints/q`` is ``series:joints/q`` of ``/telemetry``. A few wide entities
 instead of one per series make each block a few chunks, not dozens (Rerun's cost and file overhead are per chunk),
-and the review layout plots each series by mapping the SeriesLines visualizer's input onto its component.
-Values are float32 (a 10-bit encoder, 1 Pa in 20 MPa and a micrometre in metres all fit its 24-bit mantissa).
+and the review layout plots each series by mapping the SeriesLines visualizer's input onto its component (and
+its items, selector ``[]``). Each row is one fixed-size list of the series' values: every series column then has
+the same list offsets (one item a row), which LZ4 stores once per stretch instead of once per series. Values are
+float32 (a 10-bit encoder, 1 Pa in 20 MPa and a micrometre in metres all fit its 24-bit mantissa).
 """
 
 from __future__ import annotations
@@ -176,8 +178,10 @@ class TelemetryBlock:
         start = 0
         for path, width in zip(paths, widths, strict=True):
             present = None if uniform else np.array([path in r for r in rows])
-            fields.append(self._field(path))
-            arrays.append(_lists(n, width, flat.slice(start, n * width), present))
+            field = self._field(path, width)
+            fields.append(field)
+            values = pa.FixedSizeListArray.from_arrays(flat.slice(start, n * width), type=field.type.value_type)
+            arrays.append(_lists(n, 1, values, present))
             start += n * width
         for entity in dict.fromkeys(e for p in poses for e in p):
             present = np.array([entity in p for p in poses])
@@ -208,11 +212,12 @@ class TelemetryBlock:
             schema = self._schemas[key] = pa.schema(fields)
         return pa.RecordBatch.from_arrays(arrays, schema=schema)
 
-    def _field(self, path: str) -> pa.Field:
+    def _field(self, path: str, width: int) -> pa.Field:
         field = self._fields.get(path)
         if field is None:
             entity, component = split(path)
-            field = self._fields[path] = _field(entity, component, pa.float32(), ARCHETYPE)
+            row = pa.list_(pa.field("item", pa.float32(), nullable=False), width)  # one fixed-size list per row
+            field = self._fields[path] = _field(entity, component, row, ARCHETYPE)
         return field
 
 

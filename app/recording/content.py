@@ -23,6 +23,7 @@ if TYPE_CHECKING:
 
 VIEW_FOV_Y_DEG = 55.0  # [deg] the 3D view's vertical field of view (Rerun's default eye)
 LAYOUT_PROPERTY = "review_layout"  # recording property holding the layout's ReviewContent as JSON
+TELEMETRY = ("entities", "columns", "fixed_rows")  # the layouts of the series, oldest first (ReviewContent)
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,8 @@ class ReviewContent:
             (at least ``LATENCY_FLOOR_S``), so a constant latency still shows on a labelled axis.
         columns: the series are components of a few wide entities (:mod:`app.recording.columns`); False for
             recordings made before that, with one entity per series.
+        fixed_rows: each row of a series is one fixed-size list of its values (plotted through the selector
+            ``[]``); False for columnar recordings made before that, whose rows are lists of scalars.
     """
 
     cameras: tuple[str, ...] = ()
@@ -74,6 +77,7 @@ class ReviewContent:
     duration_s: float | None = None
     peaks: Mapping[str, float] = field(default_factory=dict)
     columns: bool = False
+    fixed_rows: bool = False
 
     def to_json(self) -> str:
         """This content as JSON (stored in the recording, so repair and compaction rebuild the same layout)."""
@@ -83,7 +87,7 @@ class ReviewContent:
                            "states": {p: [list(s.names), [list(c) for c in s.colours]] for p, s in self.states.items()},
                            "framing": None if f is None else [list(f.eye_m), list(f.target_m)],
                            "duration_s": self.duration_s, "peaks": dict(self.peaks),
-                           "telemetry": "columns" if self.columns else "entities"})
+                           "telemetry": TELEMETRY[2 if self.fixed_rows else 1 if self.columns else 0]})
 
     @classmethod
     def from_json(cls, text: str) -> ReviewContent:
@@ -95,7 +99,8 @@ class ReviewContent:
                    states={p: StateSeries(tuple(n), tuple(tuple(c) for c in cs)) for p, (n, cs) in
                            d.get("states", {}).items()},
                    framing=None if f is None else Framing(tuple(f[0]), tuple(f[1])), duration_s=d.get("duration_s"),
-                   peaks=d.get("peaks", {}), columns=d.get("telemetry") == "columns")
+                   peaks=d.get("peaks", {}), columns=d.get("telemetry") in TELEMETRY[1:],
+                   fixed_rows=d.get("telemetry") == TELEMETRY[2])
 
     def describe(self, path: str) -> Series:
         """Names, colours and unit of the scalar entity ``path`` (a state band's states for its ``by_state``)."""
@@ -146,4 +151,5 @@ class ContentTracker:
             self.framing = Framing.around(np.vstack([arm, *bodies, *(e[None] for e in self.eyes)]), arm[0])
         return ReviewContent(cameras=tuple(self.cameras), series=dict(self.widths), joint_names=self.joint_names,
                              states=dict(self.states), framing=self.framing, duration_s=duration_s,
-                             peaks=dict(self.peaks) if duration_s is not None else {}, columns=True)
+                             peaks=dict(self.peaks) if duration_s is not None else {}, columns=True,
+                             fixed_rows=True)

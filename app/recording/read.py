@@ -1,7 +1,8 @@
 """Reading a recording's series back: ``read_series(rrd)`` gives every per-tick series by its path
-(``/telemetry/joints/q`` -> sim times [s] and values), from recordings of either layout: the columnar one
-(series as ``series:<rest>`` components of ``/telemetry``, ``/input``, ``/feedback``: :mod:`app.recording.columns`)
-and the older one with one ``Scalars`` entity per series. Reader examples: docs/recording.md.
+(``/telemetry/joints/q`` -> sim times [s] and values), from recordings of every layout: the columnar one
+(series as ``series:<rest>`` components of ``/telemetry``, ``/input``, ``/feedback``: :mod:`app.recording.columns`;
+each row one fixed-size list of values, or in recordings before that a list of scalars) and the older one with one
+``Scalars`` entity per series. Reader examples: docs/recording.md.
 """
 
 from __future__ import annotations
