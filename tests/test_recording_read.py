@@ -165,3 +165,34 @@ def _selectors(rrd: Path) -> set[str | None]:
                 for row in batch.column("VisualizerInstruction:component_map").to_pylist():
                     found.update(m.get("selector") or None for m in row or [])
     return found
+
+
+def test_the_blocks_mint_their_own_increasing_row_ids_and_compaction_keeps_them(tmp_path: Path) -> None:
+    """Each block's batch names its chunk and row ids (one per entity): ids only grow, never repeat, and an
+    entity's consecutive rows differ in their counter only (what keeps them small once compressed)."""
+    from app.recording.repair import compact
+
+    block = TelemetryBlock(capacity=64)
+    rec = rr.RecordingStream("hmm_teleop")
+    rrd = tmp_path / "ids.rrd"
+    rec.save(rrd)
+    for tick in range(100):
+        block.add(0.01 * tick, None, {"/telemetry/joints/q": np.full(7, float(tick)), "/input/pad/axes": np.zeros(2)},
+                  {"/world/box": (0.01 * tick, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)})
+        if block.rows == 20:
+            for batch in block.take():
+                rec.send_record_batch(batch)
+    rec.flush()
+    rec.disconnect()
+    compact(rrd)
+    ids: dict[str, list[bytes]] = {}
+    for chunk in RrdReader(rrd).stream():
+        batch = chunk.to_record_batch()
+        if "sim_time" in batch.schema.names:
+            ids.setdefault(chunk.entity_path, []).extend(batch.column("rerun.controls.RowId").to_pylist())
+    assert set(ids) == {"/telemetry", "/input", "/world/box"}
+    every = [i for entity_ids in ids.values() for i in entity_ids]
+    assert len(set(every)) == len(every) == 300
+    for entity_ids in ids.values():
+        assert entity_ids == sorted(entity_ids)
+        assert len({i[:8] for i in entity_ids}) == 1  # one time: consecutive ids differ in the counter only

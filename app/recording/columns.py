@@ -1,6 +1,6 @@
-"""Per-tick telemetry as columns: where each series is stored, and the block of ticks that is sent as a few Arrow
-record batches (one ``send_record_batch`` call for every series and the entities with a row each tick, one more
-for each moving body or arm joint whose pose or value repeated and is left out).
+"""Per-tick telemetry as columns: where each series is stored, and the block of ticks that is sent as Arrow record
+batches, one per entity (the wide series entities, each moving body and arm joint), each naming its chunk and row
+ids (:class:`RowIds`); a body or joint gets rows only where its pose or value changed.
 
 A series has a *path* (``/telemetry/joints/q``, the name docs/recording.md and every reader use). It is stored as
 the custom component ``series:<rest>`` of the wide entity named by the path's first segment (``/telemetry``,
@@ -14,6 +14,8 @@ float32 (a 10-bit encoder, 1 Pa in 20 MPa and a micrometre in metres all fit its
 
 from __future__ import annotations
 
+import os
+import time
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -82,11 +84,12 @@ def transform_columns(entity: str, *parts: np.ndarray, present: np.ndarray | Non
 
 def time_column(times_ns: np.ndarray) -> tuple[pa.Field, pa.Array]:
     """The ``sim_time`` index column of times [ns] (int64)."""
-    return _TIME_FIELD, pa.array(times_ns, type=pa.int64()).cast(pa.duration("ns"))
+    return _TIME_FIELD, pa.array(np.asarray(times_ns, dtype=np.int64), type=pa.duration("ns"))
 
 
 class TelemetryBlock:
-    """Up to ``capacity`` ticks of series rows, arm joint values and moving-body poses, sent as record batches.
+    """Up to ``capacity`` ticks of series rows, arm joint values and moving-body poses, sent as record batches (one
+    per entity).
 
     A tick costs one list append; :meth:`take` stacks each series' rows (one float32 column per series) when
     the block is sent.
@@ -111,6 +114,7 @@ class TelemetryBlock:
         self._fields: dict[str, pa.Field] = {}
         self._schemas: dict[tuple[str, ...], pa.Schema] = {}
         self._last_pose: dict[str, np.ndarray] = {}  # entity -> its last pose written (float32 (7,))
+        self.row_ids = RowIds()
 
     @property
     def rows(self) -> int:
@@ -140,25 +144,23 @@ class TelemetryBlock:
         self._poses.append(poses or {})
 
     def take(self) -> list[pa.RecordBatch]:
-        """The block's rows (arm, series, body poses) as record batches (none when empty), and an empty block for
-        the next ticks. The series and every entity with a row each tick share one batch; an entity with rows
-        left out (its pose or joint value repeated exactly, or a row without one) gets a batch of its own
-        rows, so a body or joint at rest costs no rows at all (Rerun keeps a null row, with its row id and
-        time)."""
+        """The block's rows (arm, series, body poses) as record batches, one per entity (none when empty), and an
+        empty block for the next ticks. An arm joint or body gets only the rows where its value or pose changed
+        (exactly), so at rest it costs no rows at all; each batch carries its own row ids
+        (:class:`RowIds`)."""
         rows, poses, n = self._rows, self._poses, len(self._rows)
         if n == 0:
             return []
         times_ns = np.round(np.asarray(self._times_s) * 1e9).astype(np.int64)
-        field, times = time_column(times_ns)
-        fields, arrays = [field], [times]
-        own: list[tuple[np.ndarray, list[pa.Field], list[pa.Array]]] = []  # (rows kept, fields, arrays)
+        groups: dict[str, tuple[np.ndarray | None, list[pa.Field], list[pa.Array]]] = {}  # entity -> rows kept
 
-        def add(keep: np.ndarray, more_fields: list[pa.Field], more_arrays: list[pa.Array]) -> None:
-            if len(keep) == n and keep.all():
-                fields.extend(more_fields)
-                arrays.extend(more_arrays)
-            elif keep.any():
-                own.append((keep, more_fields, more_arrays))
+        def add(entity: str, keep: np.ndarray | None, more_fields: list[pa.Field], more_arrays: list[pa.Array]) -> None:
+            if keep is not None and keep.all():
+                keep = None
+            if keep is None or keep.any():
+                group = groups.setdefault(entity, (keep, [], []))
+                group[1].extend(more_fields)
+                group[2].extend(more_arrays)
 
         keys = rows[0].keys()
         uniform = all(r.keys() == keys for r in rows)
@@ -179,9 +181,8 @@ class TelemetryBlock:
         for path, width in zip(paths, widths, strict=True):
             present = None if uniform else np.array([path in r for r in rows])
             field = self._field(path, width)
-            fields.append(field)
             values = pa.FixedSizeListArray.from_arrays(flat.slice(start, n * width), type=field.type.value_type)
-            arrays.append(_lists(n, 1, values, present))
+            add(field.metadata[b"rerun:entity_path"].decode(), None, [field], [_lists(n, 1, values, present)])
             start += n * width
         for entity in dict.fromkeys(e for p in poses for e in p):
             present = np.array([entity in p for p in poses])
@@ -190,27 +191,27 @@ class TelemetryBlock:
             self._last_pose[entity] = pose[-1]
             keep = present.copy()
             keep[present] = changed
-            add(keep, *transform_columns(entity, pose[changed, :3], pose[changed, 3:]))
+            add(entity, keep, *transform_columns(entity, pose[changed, :3], pose[changed, 3:]))
         if self.arm is not None and any(q is not None for q in self._joints):
             present = np.array([q is not None for q in self._joints])
-            for changed, more_fields, more_arrays in self.arm.columns(np.vstack([q for q in self._joints
-                                                                                 if q is not None])):
+            values = np.vstack([q for q in self._joints if q is not None])
+            for entity, changed, more_fields, more_arrays in self.arm.columns(values):
                 keep = present.copy()
                 keep[present] = changed
-                add(keep, more_fields, more_arrays)
+                add(entity, keep, more_fields, more_arrays)
         self._times_s, self._joints, self._rows, self._poses = [], [], [], []
-        batches = [self._batch(fields, arrays)] if len(fields) > 1 else []
-        for keep, more_fields, more_arrays in own:
-            field, times = time_column(times_ns[keep])
-            batches.append(self._batch([field, *more_fields], [times, *more_arrays]))
+        batches = []
+        field, every = time_column(times_ns)
+        for entity, (keep, fields, arrays) in groups.items():
+            times = every if keep is None else time_column(times_ns[keep])[1]
+            key = (entity, *(f.name for f in fields))
+            schema = self._schemas.get(key)
+            if schema is None:  # a schema with metadata costs more than the batch, and the set rarely changes
+                schema = self._schemas[key] = pa.schema([_ROW_ID_FIELD, field, *fields])
+            ids = self.row_ids.take(len(times))
+            metadata = {"rerun:id": self.row_ids.chunk_id(), "rerun:entity_path": entity}
+            batches.append(pa.RecordBatch.from_arrays([ids, times, *arrays], schema=schema.with_metadata(metadata)))
         return batches
-
-    def _batch(self, fields: list[pa.Field], arrays: list[pa.Array]) -> pa.RecordBatch:
-        key = tuple(f.name for f in fields)
-        schema = self._schemas.get(key)
-        if schema is None:  # a schema with metadata costs more than the batch, and the set rarely changes
-            schema = self._schemas[key] = pa.schema(fields)
-        return pa.RecordBatch.from_arrays(arrays, schema=schema)
 
     def _field(self, path: str, width: int) -> pa.Field:
         field = self._fields.get(path)
@@ -219,6 +220,49 @@ class TelemetryBlock:
             row = pa.list_(pa.field("item", pa.float32(), nullable=False), width)  # one fixed-size list per row
             field = self._fields[path] = _field(entity, component, row, ARCHETYPE)
         return field
+
+
+class RowIds:
+    """Row and chunk ids for the blocks' batches, minted here rather than by Rerun (a batch that names its chunk id
+    and row ids is kept as it is: ``rerun.chunk.Chunk.from_record_batch``).
+
+    An id is a Rerun TUID, 16 bytes big-endian: a time [ns since the epoch] and a counter. Rerun mints a fresh time
+    every few rows, so consecutive row ids differ in several bytes; here the time is taken again only after
+    ``REFRESH_S`` of wall time and the counter runs on through every batch, so an entity's consecutive rows differ
+    in their last byte or two and the compacted file stores a row id in ~4 bytes instead of ~6 (rows every tick
+    on ten to twenty entities: 0.1-0.2 MB per simulated minute). Ids only ever grow, as Rerun's do.
+    """
+
+    REFRESH_S = 10.0  # [s] wall time after which the ids' time is taken again
+
+    def __init__(self) -> None:
+        self._time_ns = time.time_ns()
+        self._next = int.from_bytes(os.urandom(8), "big") >> 2  # a random start with room to count
+        self._ids = np.empty((0, 2), dtype=">u8")
+
+    def _refresh(self) -> None:
+        now = time.time_ns()
+        if now - self._time_ns >= self.REFRESH_S * 1e9:
+            self._time_ns = now
+
+    def take(self, count: int) -> pa.Array:
+        """``count`` new row ids (FixedSizeBinary(16))."""
+        self._refresh()
+        if len(self._ids) < count:
+            self._ids = np.empty((count, 2), dtype=">u8")
+        ids = self._ids[:count]
+        ids[:, 0] = self._time_ns
+        ids[:, 1] = np.arange(self._next, self._next + count, dtype=np.uint64)
+        self._next += count
+        return pa.FixedSizeBinaryArray.from_buffers(_ROW_ID_FIELD.type, count, [None, pa.py_buffer(ids.tobytes())])
+
+    def chunk_id(self) -> str:
+        """A new chunk id (a TUID like the row ids), as Rerun writes it in a batch's metadata."""
+        self._next += 1
+        return f"chunk_{self._time_ns:016X}{self._next - 1:016X}"
+
+
+_ROW_ID_FIELD = pa.field("rerun.controls.RowId", pa.binary(16), nullable=False, metadata={"rerun:kind": "control"})
 
 
 def _changed(values: np.ndarray, last: np.ndarray | None) -> np.ndarray:
@@ -290,9 +334,9 @@ class ArmColumns:
             out.append((f"{motion}/{k.children[j]}", {"parent_frame": f"tf#{motion}", "child_frame": k.children[j]}))
         return out
 
-    def columns(self, values: np.ndarray) -> list[tuple[np.ndarray, list[pa.Field], list[pa.Array]]]:
-        """Per joint, for joint values (T, J) [rad or m]: (the rows written (T,) bool: those whose value differs
-        from the one before, fields, columns of those rows)."""
+    def columns(self, values: np.ndarray) -> list[tuple[str, np.ndarray, list[pa.Field], list[pa.Array]]]:
+        """Per joint, for joint values (T, J) [rad or m]: (its motion entity, the rows written (T,) bool: those
+        whose value differs from the one before, fields, columns of those rows)."""
         k = self.kinematics
         values = np.where(k.moving, values, 0.0).astype(np.float32)
         out = []
@@ -302,9 +346,9 @@ class ArmColumns:
                 continue
             kept = values[changed, j]
             if k.prismatic[j]:
-                out.append((changed, *transform_columns(motion, kept[:, None] * k.axis[j].astype(np.float32))))
+                out.append((motion, changed, *transform_columns(motion, kept[:, None] * k.axis[j].astype(np.float32))))
             else:
-                out.append((changed, *axis_angle_columns(motion, k.axis[j], kept)))
+                out.append((motion, changed, *axis_angle_columns(motion, k.axis[j], kept)))
         self._last = values[-1]
         return out
 

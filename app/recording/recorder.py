@@ -3,10 +3,10 @@
 
 Per-tick values are kept in a block (:class:`~app.recording.columns.TelemetryBlock`): every series as a column
 of a few wide entities, the arm's joints and the moving world bodies' poses beside them. Once per
-``flush_interval_s`` of simulated time (0.06 s) the block goes out as a few record batches and is handed to the
-file writer; the loop waits for the writer only when the block's first row is almost 0.1 s old (by then it is mostly
-written), so a SIGKILL loses under 0.1 s of data and the loop pays a few Rerun calls per block instead of
-several per tick. At the first tick the review layout of what the
+``flush_interval_s`` of simulated time (0.06 s) the block goes out as record batches (one per entity) and is
+handed to the file writer; the loop waits for the writer only when the block's first row is almost 0.1 s old
+(by then it is mostly written), so a SIGKILL loses under 0.1 s of data and the loop pays a few Rerun calls per
+block instead of several per tick. At the first tick the review layout of what the
 recording holds is sent (:mod:`app.recording.blueprint`), framed on the arm, the world bodies and the cameras;
 at close the final one (every series, the session's length).
 """
