@@ -21,7 +21,7 @@ from app.recording.read import read_series
 from app.recording.recorder import Recorder
 from app.recording.urdf_kinematics import link_origins, quat_mul, rotate
 from app.session.loop import Session
-from tests.conftest import HMM_URDF, IIWA_URDF
+from tests.conftest import HMM_URDF, IIWA_URDF, RAIL_URDF
 from worlds import world_names
 
 
@@ -168,31 +168,32 @@ def _world_position(poses: dict[str, tuple], frame: str) -> np.ndarray:
     return position
 
 
-def test_the_recorded_arm_puts_every_link_where_the_urdf_does_and_a_joint_at_rest_gets_no_rows(tmp_path) -> None:
+@pytest.mark.parametrize("urdf", [HMM_URDF, RAIL_URDF, IIWA_URDF], ids=lambda p: p.stem)
+def test_the_recorded_arm_puts_every_link_where_the_urdf_does_and_a_joint_at_rest_gets_no_rows(tmp_path, urdf) -> None:
     """Every link's frame, composed from the recording's transforms as the viewer does it (static origins, the
-    joints' motion rows, the links joined to them), is where the URDF's kinematics puts it at each tick; a joint
-    whose value repeats gets no row and still stands where its last row put it."""
-    tree = UrdfTree.from_file_path(HMM_URDF)
-    chain = [j.name for j in tree.joints() if j.joint_type == "revolute"]
-    fingers = [j.name for j in tree.joints() if j.joint_type == "prismatic"]
+    joints' motion rows, the links joined to them), is where the URDF's kinematics puts it at each tick (joint
+    origins with and without rpy, revolute and prismatic joints); a joint whose value repeats gets no row and
+    still stands where its last row put it."""
+    tree = UrdfTree.from_file_path(urdf)
+    moving = [j for j in tree.joints() if j.joint_type in ("revolute", "prismatic")]
+    names = [j.name for j in moving]
     rrd = tmp_path / "arm.rrd"
-    rec = Recorder(rrd, HMM_URDF, chain, fingers)
+    rec = Recorder(rrd, urdf, names[:-1], names[-1:])  # the last moving joint as a "finger"
     rng = np.random.default_rng(3)
-    values = np.cumsum(rng.normal(scale=0.05, size=(40, len(chain) + len(fingers))), axis=0)
-    values[:, len(chain):] = np.abs(values[:, len(chain):]) / 10  # finger travel [m]
-    values[10:30, 2] = values[10, 2]  # upper_arm_roll at rest for 20 ticks
-    values[:, len(chain):] = values[0, len(chain):]  # the fingers never move
+    values = np.cumsum(rng.normal(scale=0.05, size=(40, len(names))), axis=0)
+    values[10:30, 2] = values[10, 2]  # the third joint at rest for 20 ticks
+    values[:, -1] = 0.02  # the last joint never moves
     for i, v in enumerate(values):
-        rec.tick(0.01 * i, v, {"/telemetry/joints/q": v[:len(chain)]})
+        rec.tick(0.01 * i, v, {"/telemetry/joints/q": v[:-1]})
     rec.close()
     rows = _transform_rows(rrd)
-    assert len(rows["/arm/joint_transforms/shoulder_yaw/q"]) == 40
-    assert len(rows["/arm/joint_transforms/upper_arm_roll/q"]) == 40 - 19  # none while at rest
-    assert len(rows["/arm/joint_transforms/left_finger_joint/q"]) == 1
-    assert not any("child_frame" in r for t, r in rows["/arm/joint_transforms/elbow/q"])  # the value only
+    assert len(rows[f"/arm/joint_transforms/{names[0]}/q"]) == 40
+    assert len(rows[f"/arm/joint_transforms/{names[2]}/q"]) == 40 - 19  # none while at rest
+    assert len(rows[f"/arm/joint_transforms/{names[-1]}/q"]) == 1
+    assert not any("child_frame" in r for t, r in rows[f"/arm/joint_transforms/{names[1]}/q"])  # the value only
     for i in (0, 5, 15, 29, 39):
         poses = _frame_poses(rows, round(i * 0.01 * 1e9))
-        expected = link_origins(tree, dict(zip(chain + fingers, values[i], strict=True)))
+        expected = link_origins(tree, dict(zip(names, values[i], strict=True)))
         for link, origin in expected.items():
             np.testing.assert_allclose(_world_position(poses, link), origin, atol=1e-5, err_msg=f"{link} at {i}")
     graph = TransformGraph.from_rrd(rrd)

@@ -102,8 +102,8 @@ class Recorder:
         arm = ArmColumns(self._kinematics, self._animated, ARM_ENTITY)
         still = [j.name for j in self.arm.tree.joints() if j.name not in self._animated]  # e.g. the tool frame
         held = ArmColumns(JointKinematics(self.arm.tree, still), still, ARM_ENTITY).static() if still else []
-        for entity, fields in [*arm.frames(), *held]:
-            self.rec.log(entity, rr.Transform3D.from_fields(**fields), static=True)
+        self._arm_frames = [*arm.frames(), *held]  # the joints' static transforms (origins, links, fixed joints)
+        self._log_arm_frames()
         self._block = TelemetryBlock(flush_every, arm, self.contents.widths)  # the layout's widths, filled by it
         self._poses: dict[float, dict[str, tuple[float, ...]]] = {}  # time [s] -> moving bodies' poses not yet kept
         self._bands: dict[str, list[tuple[float, np.ndarray]]] = defaultdict(list)  # state bands not yet sent
@@ -118,6 +118,10 @@ class Recorder:
     def _log_arm(self) -> None:
         self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self.arm = log_arm(self.rec, self._urdf_path)
+
+    def _log_arm_frames(self) -> None:
+        for entity, fields in self._arm_frames:
+            self.rec.log(entity, rr.Transform3D.from_fields(**fields), static=True)
 
     def tick(self, time_s: float, joint_values: np.ndarray, values: dict[str, np.ndarray]) -> None:
         """Write one control tick: arm joint values (chain [rad] then fingers [m]) and scalar telemetry.
@@ -285,6 +289,7 @@ class Recorder:
         rr.spawn(connect=False, executable_path=executable, default_blueprint=default_blueprint())
         self.rec.set_sinks(rr.FileSink(str(self.path)), rr.GrpcSink(), default_blueprint=default_blueprint())
         self._log_arm()
+        self._log_arm_frames()
 
     # -- world bodies -------------------------------------------------------------------------------------
     def static_shapes(self, path: str, shapes: Sequence[Shape]) -> None:
