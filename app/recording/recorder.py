@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+from rerun.chunk import Chunk
 from rerun.components import ScalarBatch
 
 from app.core.errors import ConfigError
@@ -311,9 +312,8 @@ class Recorder:
     def flush(self) -> None:
         """Send everything buffered: the block (arm, series, body poses) and the state bands."""
         batches = self._block.take()
-        for batch in batches:
-            self.rec.send_record_batch(batch)
-        if batches:
+        if batches:  # one send for the block's chunks (one per entity)
+            self.rec.send_chunks([chunk for batch in batches for chunk in Chunk.from_record_batch(batch)])
             self.writer.sent_block()
         self._send_bands()
 
