@@ -1,16 +1,21 @@
-"""Per-tick telemetry as columns: where each series is stored, and the preallocated block of ticks that is sent
-as one Arrow record batch (one ``send_record_batch`` call per block for every series and moving body).
+"""Per-tick telemetry as columns: where each series is stored, and the block of ticks that is sent as Arrow record
+batches, one per entity (the wide series entities, each moving body and arm joint), each naming its chunk and row
+ids (:class:`RowIds`); a body or joint gets rows only where its pose or value changed.
 
 A series has a *path* (``/telemetry/joints/q``, the name docs/recording.md and every reader use). It is stored as
 the custom component ``series:<rest>`` of the wide entity named by the path's first segment (``/telemetry``,
 ``/input``, ``/feedback``): ``/telemetry/joints/q`` is ``series:joints/q`` of ``/telemetry``. A few wide entities
 instead of one per series make each block a few chunks, not dozens (Rerun's cost and file overhead are per chunk),
-and the review layout plots each series by mapping the SeriesLines visualizer's input onto its component.
-Values are float32 (a 10-bit encoder, 1 Pa in 20 MPa and a micrometre in metres all fit its 24-bit mantissa).
+and the review layout plots each series by mapping the SeriesLines visualizer's input onto its component (and
+its items, selector ``[]``). Each row is one fixed-size list of the series' values: every series column then has
+the same list offsets (one item a row), which LZ4 stores once per stretch instead of once per series. Values are
+float32 (a 10-bit encoder, 1 Pa in 20 MPa and a micrometre in metres all fit its 24-bit mantissa).
 """
 
 from __future__ import annotations
 
+import os
+import time
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -79,18 +84,19 @@ def transform_columns(entity: str, *parts: np.ndarray, present: np.ndarray | Non
 
 def time_column(times_ns: np.ndarray) -> tuple[pa.Field, pa.Array]:
     """The ``sim_time`` index column of times [ns] (int64)."""
-    return _TIME_FIELD, pa.array(times_ns, type=pa.int64()).cast(pa.duration("ns"))
+    return _TIME_FIELD, pa.array(np.asarray(times_ns, dtype=np.int64), type=pa.duration("ns"))
 
 
 class TelemetryBlock:
-    """Up to ``capacity`` ticks of series rows and moving-body poses, sent as one record batch.
+    """Up to ``capacity`` ticks of series rows, arm joint values and moving-body poses, sent as record batches (one
+    per entity).
 
     A tick costs one list append; :meth:`take` stacks each series' rows (one float32 column per series) when
     the block is sent.
 
     Args:
         capacity: most ticks a block holds (the recorder sends it before it fills).
-        arm: the arm's joint transforms, written for every row from its joint values (None: no arm).
+        arm: the arm's joint transforms, written from the rows' joint values where they changed (None: no arm).
         widths: where the values per row of every series seen are kept (default: a new dict); the recorder
             passes its layout's, so the series are found once.
     """
@@ -107,6 +113,8 @@ class TelemetryBlock:
         self.widths: dict[str, int] = {} if widths is None else widths  # values per row of every series seen
         self._fields: dict[str, pa.Field] = {}
         self._schemas: dict[tuple[str, ...], pa.Schema] = {}
+        self._last_pose: dict[str, np.ndarray] = {}  # entity -> its last pose written (float32 (7,))
+        self.row_ids = RowIds()
 
     @property
     def rows(self) -> int:
@@ -135,14 +143,25 @@ class TelemetryBlock:
         self._rows.append(values)
         self._poses.append(poses or {})
 
-    def take(self) -> pa.RecordBatch | None:
-        """The block's rows (arm, series, body poses) as one record batch (None when empty), and an empty block
-        for the next ticks."""
+    def take(self) -> list[pa.RecordBatch]:
+        """The block's rows (arm, series, body poses) as record batches, one per entity (none when empty), and an
+        empty block for the next ticks. An arm joint or body gets only the rows where its value or pose changed
+        (exactly), so at rest it costs no rows at all; each batch carries its own row ids
+        (:class:`RowIds`)."""
         rows, poses, n = self._rows, self._poses, len(self._rows)
         if n == 0:
-            return None
-        field, times = time_column(np.round(np.asarray(self._times_s) * 1e9).astype(np.int64))
-        fields, arrays = [field], [times]
+            return []
+        times_ns = np.round(np.asarray(self._times_s) * 1e9).astype(np.int64)
+        groups: dict[str, tuple[np.ndarray | None, list[pa.Field], list[pa.Array]]] = {}  # entity -> rows kept
+
+        def add(entity: str, keep: np.ndarray | None, more_fields: list[pa.Field], more_arrays: list[pa.Array]) -> None:
+            if keep is not None and keep.all():
+                keep = None
+            if keep is None or keep.any():
+                group = groups.setdefault(entity, (keep, [], []))
+                group[1].extend(more_fields)
+                group[2].extend(more_arrays)
+
         keys = rows[0].keys()
         uniform = all(r.keys() == keys for r in rows)
         paths = list(keys) if uniform else list(dict.fromkeys(k for r in rows for k in r))
@@ -161,67 +180,140 @@ class TelemetryBlock:
         start = 0
         for path, width in zip(paths, widths, strict=True):
             present = None if uniform else np.array([path in r for r in rows])
-            fields.append(self._field(path))
-            arrays.append(_lists(n, width, flat.slice(start, n * width), present))
+            field = self._field(path, width)
+            values = pa.FixedSizeListArray.from_arrays(flat.slice(start, n * width), type=field.type.value_type)
+            add(field.metadata[b"rerun:entity_path"].decode(), None, [field], [_lists(n, 1, values, present)])
             start += n * width
         for entity in dict.fromkeys(e for p in poses for e in p):
             present = np.array([entity in p for p in poses])
-            pose = np.array([p.get(entity, _REST) for p in poses], dtype=np.float32)  # (n, 7)
-            more_fields, more_arrays = transform_columns(entity, pose[:, :3], pose[:, 3:], present=present)
-            fields += more_fields
-            arrays += more_arrays
+            pose = np.array([p[entity] for p in poses if entity in p], dtype=np.float32)  # (k, 7)
+            changed = _changed(pose, self._last_pose.get(entity))
+            self._last_pose[entity] = pose[-1]
+            keep = present.copy()
+            keep[present] = changed
+            add(entity, keep, *transform_columns(entity, pose[changed, :3], pose[changed, 3:]))
         if self.arm is not None and any(q is not None for q in self._joints):
             present = np.array([q is not None for q in self._joints])
-            rest = np.zeros(self.arm.kinematics.count)
-            more_fields, more_arrays = self.arm.columns(np.vstack([rest if q is None else q for q in self._joints]),
-                                                        None if present.all() else present)
-            fields += more_fields
-            arrays += more_arrays
+            values = np.vstack([q for q in self._joints if q is not None])
+            for entity, changed, more_fields, more_arrays in self.arm.columns(values):
+                keep = present.copy()
+                keep[present] = changed
+                add(entity, keep, more_fields, more_arrays)
         self._times_s, self._joints, self._rows, self._poses = [], [], [], []
-        key = tuple(f.name for f in fields)
-        schema = self._schemas.get(key)
-        if schema is None:  # a schema with metadata costs more than the batch, and the set rarely changes
-            schema = self._schemas[key] = pa.schema(fields)
-        return pa.RecordBatch.from_arrays(arrays, schema=schema) if len(fields) > 1 else None
+        batches = []
+        field, every = time_column(times_ns)
+        for entity, (keep, fields, arrays) in groups.items():
+            times = every if keep is None else time_column(times_ns[keep])[1]
+            key = (entity, *(f.name for f in fields))
+            schema = self._schemas.get(key)
+            if schema is None:  # a schema with metadata costs more than the batch, and the set rarely changes
+                schema = self._schemas[key] = pa.schema([_ROW_ID_FIELD, field, *fields])
+            ids = self.row_ids.take(len(times))
+            metadata = {"rerun:id": self.row_ids.chunk_id(), "rerun:entity_path": entity}
+            batches.append(pa.RecordBatch.from_arrays([ids, times, *arrays], schema=schema.with_metadata(metadata)))
+        return batches
 
-    def _field(self, path: str) -> pa.Field:
+    def _field(self, path: str, width: int) -> pa.Field:
         field = self._fields.get(path)
         if field is None:
             entity, component = split(path)
-            field = self._fields[path] = _field(entity, component, pa.float32(), ARCHETYPE)
+            row = pa.list_(pa.field("item", pa.float32(), nullable=False), width)  # one fixed-size list per row
+            field = self._fields[path] = _field(entity, component, row, ARCHETYPE)
         return field
 
 
-def frame_columns(entity: str, parent: str, child: str, n: int, present: np.ndarray | None = None
-                  ) -> tuple[list[pa.Field], list[pa.Array]]:
-    """The Transform3D ``parent_frame`` and ``child_frame`` columns of ``entity`` for ``n`` rows, null where
-    ``present`` is False (Rerun takes a row's frames from that row only, so every row names them)."""
-    fields, arrays = [], []
-    for component, frame in (("Transform3D:parent_frame", parent), ("Transform3D:child_frame", child)):
-        field = _TRANSFORM_FIELDS.get((entity, component))
-        if field is None:
-            field = _TRANSFORM_FIELDS[entity, component] = _field(entity, component, pa.string(), _TRANSFORM,
-                                                                  "rerun.components.TransformFrameId")
-        flat = _FRAMES.get((frame, n))
-        if flat is None:
-            flat = _FRAMES[frame, n] = pa.array([frame] * n, type=pa.string())
-        fields.append(field)
-        arrays.append(_lists(n, 1, flat, present))
-    return fields, arrays
+class RowIds:
+    """Row and chunk ids for the blocks' batches, minted here rather than by Rerun (a batch that names its chunk id
+    and row ids is kept as it is: ``rerun.chunk.Chunk.from_record_batch``).
+
+    An id is a Rerun TUID, 16 bytes big-endian: a time [ns since the epoch] and a counter. Rerun mints a fresh time
+    every few rows, so consecutive row ids differ in several bytes; here the time is taken again only after
+    ``REFRESH_S`` of wall time and the counter runs on through every batch, so an entity's consecutive rows differ
+    in their last byte or two and the compacted file stores a row id in ~4 bytes instead of ~6 (rows every tick
+    on ten to twenty entities: 0.1-0.2 MB per simulated minute). Ids only ever grow, as Rerun's do.
+    """
+
+    REFRESH_S = 10.0  # [s] wall time after which the ids' time is taken again
+
+    def __init__(self) -> None:
+        self._time_ns = time.time_ns()
+        self._next = int.from_bytes(os.urandom(8), "big") >> 2  # a random start with room to count
+        self._ids = np.empty((0, 2), dtype=">u8")
+
+    def _refresh(self) -> None:
+        now = time.time_ns()
+        if now - self._time_ns >= self.REFRESH_S * 1e9:
+            self._time_ns = now
+
+    def take(self, count: int) -> pa.Array:
+        """``count`` new row ids (FixedSizeBinary(16))."""
+        self._refresh()
+        if len(self._ids) < count:
+            self._ids = np.empty((count, 2), dtype=">u8")
+        ids = self._ids[:count]
+        ids[:, 0] = self._time_ns
+        ids[:, 1] = np.arange(self._next, self._next + count, dtype=np.uint64)
+        self._next += count
+        return pa.FixedSizeBinaryArray.from_buffers(_ROW_ID_FIELD.type, count, [None, pa.py_buffer(ids.tobytes())])
+
+    def chunk_id(self) -> str:
+        """A new chunk id (a TUID like the row ids), as Rerun writes it in a batch's metadata."""
+        self._next += 1
+        return f"chunk_{self._time_ns:016X}{self._next - 1:016X}"
 
 
-_FRAMES: dict[tuple[str, int], pa.Array] = {}
+_ROW_ID_FIELD = pa.field("rerun.controls.RowId", pa.binary(16), nullable=False, metadata={"rerun:kind": "control"})
+
+
+def _changed(values: np.ndarray, last: np.ndarray | None) -> np.ndarray:
+    """Which rows of ``values`` (T, k) differ from the row before (the first: from ``last``, (k,) or None)."""
+    before = np.empty_like(values)
+    before[1:] = values[:-1]
+    if last is None:
+        before[0] = np.nan  # the first row is always written
+    else:
+        before[0] = last
+    return (values != before).any(axis=1)
+
+
+def axis_angle_columns(entity: str, axis: np.ndarray, angles: np.ndarray) -> tuple[list[pa.Field], list[pa.Array]]:
+    """The Transform3D ``rotation_axis_angle`` column of ``entity``: a rotation by each of ``angles`` (N,) [rad]
+    about ``axis`` (3,)."""
+    field = _TRANSFORM_FIELDS.get((entity, "axis_angle"))
+    if field is None:
+        field = _TRANSFORM_FIELDS[entity, "axis_angle"] = _field(
+            entity, "Transform3D:rotation_axis_angle", _AXIS_ANGLE, _TRANSFORM, "rerun.components.RotationAxisAngle")
+    n = len(angles)
+    axes = pa.FixedSizeListArray.from_arrays(pa.array(np.tile(np.asarray(axis, dtype=np.float32), n)),
+                                             type=_AXIS_ANGLE.field("axis").type)
+    values = pa.StructArray.from_arrays([axes, pa.array(np.asarray(angles, dtype=np.float32))],
+                                        fields=list(_AXIS_ANGLE))
+    return [field], [_lists(n, 1, values)]
+
+
+_AXIS_ANGLE = pa.struct([pa.field("axis", pa.list_(pa.field("item", pa.float32(), nullable=False), 3), nullable=False),
+                         pa.field("angle", pa.float32(), nullable=False)])
 
 
 class ArmColumns:
-    """The arm's joint transforms, one entity per animated joint (``<root>/<joint>``): every row holds the whole
-    transform, its translation, quaternion and frames (Rerun resolves a row's frames from that row alone: a
-    quaternion logged without them would move the entity's own frame, not the link). Constant columns cost little
-    once compressed. :meth:`static` gives the joints that are not animated (the tool frame), logged once."""
+    """The arm's joint transforms, three entities per animated joint under ``<root>/<joint>``:
+
+    - ``<root>/<joint>``: the joint's origin in its parent link's frame (static; parent frame: the parent link),
+    - ``<root>/<joint>/q``: the joint's motion at each recorded tick, its value only: a rotation about the
+      joint axis (revolute) or a translation along it (prismatic), in the implicit frame of the entity (a row
+      names no frames, so it moves ``tf#<root>/<joint>/q`` against ``tf#<root>/<joint>``),
+    - ``<root>/<joint>/q/<child link>``: joins the child link's frame to that motion (static, identity).
+
+    So a row is a few bytes, and a joint whose value repeats exactly gets no row (Rerun's latest-at keeps the
+    last one). :meth:`static` gives the joints that are not animated (the tool frame), logged once as a whole
+    transform from the parent link's frame to the child link's.
+    """
 
     def __init__(self, kinematics: JointKinematics, names: Sequence[str], root: str) -> None:
         self.kinematics = kinematics
         self.entities = [f"{root}/{name}" for name in names]
+        self.motions = [f"{entity}/q" for entity in self.entities]
+        self._last: np.ndarray | None = None  # the last joint values written (float32 (J,))
 
     def static(self) -> list[tuple[str, dict[str, object]]]:
         """(entity, Transform3D fields) of each joint's whole transform at zero: to log once, statically, for
@@ -231,20 +323,36 @@ class ArmColumns:
         return [(entity, {"parent_frame": k.parents[j], "child_frame": k.children[j], "quaternion": quat[0, j],
                           "translation": translation[0, j]}) for j, entity in enumerate(self.entities)]
 
-    def columns(self, values: np.ndarray, present: np.ndarray | None) -> tuple[list[pa.Field], list[pa.Array]]:
-        """Every joint's transform for joint values (T, J) [rad or m], null where not ``present``."""
+    def frames(self) -> list[tuple[str, dict[str, object]]]:
+        """(entity, Transform3D fields) to log once, statically, for animated joints: each joint's origin (from
+        its parent link's frame) and the join of its child link's frame to its motion."""
         k = self.kinematics
-        translation, quat = k.transforms(values)  # (T, J, 3), (T, J, 4)
-        fields, arrays = [], []
-        for j, entity in enumerate(self.entities):
-            for more_fields, more_arrays in (transform_columns(entity, translation[:, j], quat[:, j], present=present),
-                                             frame_columns(entity, k.parents[j], k.children[j], len(values), present)):
-                fields += more_fields
-                arrays += more_arrays
-        return fields, arrays
+        out: list[tuple[str, dict[str, object]]] = []
+        for j, (entity, motion) in enumerate(zip(self.entities, self.motions, strict=True)):
+            out.append((entity, {"parent_frame": k.parents[j], "child_frame": f"tf#{entity}",
+                                 "translation": k.origin[j], "quaternion": k.origin_quat[j]}))
+            out.append((f"{motion}/{k.children[j]}", {"parent_frame": f"tf#{motion}", "child_frame": k.children[j]}))
+        return out
+
+    def columns(self, values: np.ndarray) -> list[tuple[str, np.ndarray, list[pa.Field], list[pa.Array]]]:
+        """Per joint, for joint values (T, J) [rad or m]: (its motion entity, the rows written (T,) bool: those
+        whose value differs from the one before, fields, columns of those rows)."""
+        k = self.kinematics
+        values = np.where(k.moving, values, 0.0).astype(np.float32)
+        out = []
+        for j, motion in enumerate(self.motions):
+            changed = _changed(values[:, j:j + 1], None if self._last is None else self._last[j:j + 1])
+            if not changed.any():
+                continue
+            kept = values[changed, j]
+            if k.prismatic[j]:
+                out.append((motion, changed, *transform_columns(motion, kept[:, None] * k.axis[j].astype(np.float32))))
+            else:
+                out.append((motion, changed, *axis_angle_columns(motion, k.axis[j], kept)))
+        self._last = values[-1]
+        return out
 
 
-_REST = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # a pose for rows without one (masked)
 _OFFSETS: dict[tuple[int, int], pa.Array] = {}
 
 

@@ -3,10 +3,10 @@
 
 Per-tick values are kept in a block (:class:`~app.recording.columns.TelemetryBlock`): every series as a column
 of a few wide entities, the arm's joints and the moving world bodies' poses beside them. Once per
-``flush_interval_s`` of simulated time (0.06 s) the block goes out as one record batch and is handed to the file
-writer; the loop waits for the writer only when the block's first row is almost 0.1 s old (by then it is mostly
-written), so a SIGKILL loses under 0.1 s of data and the loop pays a few Rerun calls per block instead of
-several per tick. At the first tick the review layout of what the
+``flush_interval_s`` of simulated time (0.06 s) the block goes out as record batches (one per entity) and is
+handed to the file writer; the loop waits for the writer only when the block's first row is almost 0.1 s old
+(by then it is mostly written), so a SIGKILL loses under 0.1 s of data and the loop pays a few Rerun calls per
+block instead of several per tick. At the first tick the review layout of what the
 recording holds is sent (:mod:`app.recording.blueprint`), framed on the arm, the world bodies and the cameras;
 at close the final one (every series, the session's length).
 """
@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+from rerun.chunk import Chunk
 from rerun.components import ScalarBatch
 
 from app.core.errors import ConfigError
@@ -39,7 +40,7 @@ if TYPE_CHECKING:
 
 __all__ = ["ARM_ENTITY", "JointKinematics", "Recorder", "default_blueprint"]
 
-ARM_ENTITY = "/arm/joint_transforms"  # /arm/joint_transforms/<joint>: one entity per joint
+ARM_ENTITY = "/arm/joint_transforms"  # /arm/joint_transforms/<joint>[/q]: origin and motion of each joint
 SYNC_TIMEOUT_S = 0.05  # [s] wall time a periodic flush may wait for the file writer
 CRASH_WINDOW_S = 0.1  # [s] most simulated time a SIGKILL may lose
 SCALARS_DESCRIPTOR = rr.Scalars.descriptor_scalars()
@@ -102,8 +103,8 @@ class Recorder:
         arm = ArmColumns(self._kinematics, self._animated, ARM_ENTITY)
         still = [j.name for j in self.arm.tree.joints() if j.name not in self._animated]  # e.g. the tool frame
         held = ArmColumns(JointKinematics(self.arm.tree, still), still, ARM_ENTITY).static() if still else []
-        for entity, fields in held:
-            self.rec.log(entity, rr.Transform3D.from_fields(**fields), static=True)
+        self._arm_frames = [*arm.frames(), *held]  # the joints' static transforms (origins, links, fixed joints)
+        self._log_arm_frames()
         self._block = TelemetryBlock(flush_every, arm, self.contents.widths)  # the layout's widths, filled by it
         self._poses: dict[float, dict[str, tuple[float, ...]]] = {}  # time [s] -> moving bodies' poses not yet kept
         self._bands: dict[str, list[tuple[float, np.ndarray]]] = defaultdict(list)  # state bands not yet sent
@@ -118,6 +119,10 @@ class Recorder:
     def _log_arm(self) -> None:
         self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self.arm = log_arm(self.rec, self._urdf_path)
+
+    def _log_arm_frames(self) -> None:
+        for entity, fields in self._arm_frames:
+            self.rec.log(entity, rr.Transform3D.from_fields(**fields), static=True)
 
     def tick(self, time_s: float, joint_values: np.ndarray, values: dict[str, np.ndarray]) -> None:
         """Write one control tick: arm joint values (chain [rad] then fingers [m]) and scalar telemetry.
@@ -285,6 +290,7 @@ class Recorder:
         rr.spawn(connect=False, executable_path=executable, default_blueprint=default_blueprint())
         self.rec.set_sinks(rr.FileSink(str(self.path)), rr.GrpcSink(), default_blueprint=default_blueprint())
         self._log_arm()
+        self._log_arm_frames()
 
     # -- world bodies -------------------------------------------------------------------------------------
     def static_shapes(self, path: str, shapes: Sequence[Shape]) -> None:
@@ -305,9 +311,9 @@ class Recorder:
 
     def flush(self) -> None:
         """Send everything buffered: the block (arm, series, body poses) and the state bands."""
-        batch = self._block.take()
-        if batch is not None:
-            self.rec.send_record_batch(batch)
+        batches = self._block.take()
+        if batches:  # one send for the block's chunks (one per entity)
+            self.rec.send_chunks([chunk for batch in batches for chunk in Chunk.from_record_batch(batch)])
             self.writer.sent_block()
         self._send_bands()
 
