@@ -22,6 +22,7 @@ from app.recording.read import read_series
 from app.robot.robot_model import RobotModel
 from app.session.loop import Session
 from tests.conftest import HMM_URDF, ROOT
+from tests.test_recording_frames import _transform_rows
 
 JOINTS = RobotModel(HMM_URDF, "tool").joint_names
 
@@ -43,6 +44,10 @@ def test_the_recorder_process_writes_what_a_recorder_in_the_loop_writes(tmp_path
         np.testing.assert_array_equal(a[path][0], b[path][0], err_msg=path)
         np.testing.assert_array_equal(a[path][1], b[path][1], err_msg=path)
     assert len(a["/telemetry/joints/q"][0]) == 200  # every tick of 2 s at 100 Hz
+    # the moving bodies' poses (sent with the tick rows to the recorder process) are the same rows too
+    poses_a, poses_b = ({e: sorted(r, key=lambda row: row[0]) for e, r in _transform_rows(f).items()
+                         if e.startswith("/world/")} for f in (apart, inside))
+    assert poses_a == poses_b and len(poses_a["/world/pin"]) > 1
 
 
 def test_a_script_that_records_at_its_top_level_runs_once(tmp_path: Path) -> None:

@@ -38,7 +38,7 @@ START_LAG_S = 2.0  # [s] the same until it took the first tick
 STUCK_S = 10.0  # [s] wall time without progress after which the recorder process is taken for stuck
 CLOSE_WAIT_S = CLOSE_TIMEOUT_S + DEAD_WRITER_WAIT_S + 20.0  # [s] most wall time close() waits for the process
 FORWARDED = ("event", "text", "image", "video_frame", "pinhole", "pose", "strip", "static_shapes", "static_text",
-             "state_series", "body_pose", "camera_layout", "arm_pose", "live_viewer")
+             "state_series", "camera_layout", "arm_pose", "live_viewer")
 
 
 @contextmanager
@@ -91,6 +91,8 @@ class RecorderProcess:
         # the run of ticks not queued yet (one layout): times [s], layout id, layout (None: sent before), rows
         self._run_times: list[float] = []
         self._run_key, self._run_layout, self._run_rows = -1, None, []
+        self._run_poses: list[list[tuple] | None] = []  # per row of the run: the body poses written into it
+        self._next_poses: list[tuple] = []  # body_pose calls for the coming tick (they ride along with its row)
         self._layouts: dict[tuple[int, tuple[str, ...], tuple[int, ...]], int] = {}  # row layout -> its id
         self._first_s: float | None = None  # [s] time of the first tick not sent yet
         self._sent_s = self._done_s = -np.inf  # [s] last tick sent / written by the recorder process
@@ -130,8 +132,11 @@ class RecorderProcess:
         """Queue the ticks since the last call as one ``ticks`` call: their times, layout and rows as one 2-D array
         (pickled at a fraction of the cost of one array per tick)."""
         if self._run_rows:
-            self._calls.append(("ticks", (self._run_times, self._run_key, self._run_layout, np.stack(self._run_rows))))
-            self._run_times, self._run_rows = [], []
+            poses = self._run_poses if any(self._run_poses) else None
+            self._calls.append(("ticks", (self._run_times, self._run_key, self._run_layout, np.stack(self._run_rows),
+                                          poses)))
+            self._run_times, self._run_rows, self._run_poses = [], [], []
+            self._run_layout = None  # sent with this call
 
     def set_rate(self, record_hz: float, loop_hz: float) -> None:
         """:meth:`Recorder.set_rate` (checked here, so a bad ``--record-hz`` is refused at once)."""
@@ -155,6 +160,8 @@ class RecorderProcess:
             self._run_key, self._run_layout = key, layout if new else None
         self._run_times.append(time_s)
         self._run_rows.append(np.concatenate([joint_values, *arrays]))
+        self._run_poses.append(self._next_poses or None)
+        self._next_poses = []
         if self._first_s is None:
             self._first_s = time_s
             if self._done_s == -np.inf:
@@ -166,6 +173,14 @@ class RecorderProcess:
                 self._receive()
                 if self._sent_s - self._done_s > self._max_lag_s:
                     self._catch_up()
+
+    def body_pose(self, path: str, time_s: float | None, position: object, quaternion: object) -> None:
+        """:meth:`Recorder.body_pose`: a static pose is queued; a pose for the coming tick goes with its row (so a
+        world with moving bodies still sends its ticks as one block)."""
+        if time_s is None:
+            self._queue("body_pose", (path, time_s, position, quaternion))
+        else:
+            self._next_poses.append((path, time_s, position, quaternion))
 
     def _raise_error(self) -> None:
         kind, message = self._error
@@ -243,6 +258,8 @@ class RecorderProcess:
         known = self._problem
         message = finished = None
         try:
+            self._end_run()
+            self._calls += [("body_pose", args) for args in self._next_poses]  # (no tick came for them)
             self._queue("close", ())
             self._send()
             deadline = time.monotonic() + (5.0 if self._deaf else CLOSE_WAIT_S)

@@ -65,12 +65,15 @@ def serve(conn: Connection, path: Path, urdf_path: Path, joint_names: list[str],
                 continue
             try:
                 if name == "ticks":  # per tick the arm's joint values, then every series: one row of a block
-                    times, key, layout, block = args
+                    times, key, layout, block, poses = args
                     if layout is not None:
                         n_joints, paths, widths = layout
                         layouts[key] = (n_joints, paths, np.cumsum((n_joints, *widths)).tolist())
                     n_joints, paths, bounds = layouts[key]
-                    for time_s, flat in zip(times, block, strict=True):
+                    for k, (time_s, flat) in enumerate(zip(times, block, strict=True)):
+                        if poses is not None and poses[k]:  # the moving bodies' poses written into this row
+                            for pose in poses[k]:
+                                recorder.body_pose(*pose)
                         row = {p: flat[bounds[i]:bounds[i + 1]] for i, p in enumerate(paths)}
                         recorder.tick(time_s, flat[:n_joints], row)
                         ticks, done_s = ticks + 1, time_s
