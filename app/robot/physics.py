@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import operator
+import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,7 +55,16 @@ class JointState:
 
 class CachedClient(BulletClient):
     """A BulletClient whose functions are bound to its client once. The stock wrapper builds a new
-    ``functools.partial`` on every attribute access (~3 us; worlds, sensing and grasping make dozens a tick)."""
+    ``functools.partial`` on every attribute access (~3 us; worlds, sensing and grasping make dozens a tick).
+
+    Args:
+        connection_mode: ``pybullet.DIRECT`` or ``pybullet.GUI``.
+    """
+
+    def __init__(self, connection_mode: int) -> None:  # (the stock one passes options="", which prints "argv[0]=")
+        self._shapes: dict = {}
+        self._pid = os.getpid()
+        self._client = pybullet.connect(connection_mode)
 
     def __getattr__(self, name: str) -> Any:
         attribute = super().__getattr__(name)

@@ -24,6 +24,7 @@ from pybullet_utils.bullet_client import BulletClient
 from app.core.errors import ConfigError
 from app.operator.cameras.floor import CheckerFloor
 from app.operator.cameras.rig import CameraView
+from app.robot.physics import CachedClient
 
 RENDERERS = ("auto", "egl", "tiny")
 SOFTWARE_GL = ("llvmpipe", "softpipe", "swrast", "swiftshader")  # GL_RENDERER names of CPU OpenGL
@@ -134,13 +135,13 @@ class Mirror:
     def __init__(self, renderer: str = "auto", pixels: int = 0) -> None:
         if renderer not in RENDERERS:
             raise ConfigError(f"camera renderer {renderer!r}: choose one of {', '.join(RENDERERS)}")
-        self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        self.client = CachedClient(pybullet.DIRECT)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         self.backend, self.note = "tiny", ""
         if renderer != "tiny":
             software = ""
             if renderer == "auto":  # ask a throw-away client which OpenGL EGL gets (unloading the plugin
-                probe = BulletClient(connection_mode=pybullet.DIRECT)  # leaves a client unable to render)
+                probe = CachedClient(pybullet.DIRECT)  # leaves a client unable to render)
                 loaded, text = _load_egl(probe)
                 probe.disconnect()
                 software = next((s for s in SOFTWARE_GL if s in text.lower()), "") if loaded >= 0 else ""
