@@ -18,6 +18,7 @@ are preloaded there, so a recording starts in ~0.1 s) where the platform has one
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import pickle
 import sys
 import time
@@ -59,6 +60,21 @@ def _main_module_hidden() -> Iterator[None]:
         main.__dict__.update(saved)
 
 
+@contextmanager
+def _quiet_footer_warning() -> Iterator[None]:
+    """Start a process with Rerun's warning about the missing footer index silenced (as ``main.py`` does for the
+    command line; a RUST_LOG of the user's own wins): the live file leaves the footer out on purpose and compaction
+    writes it. The loop's own environment is left as it was."""
+    if "RUST_LOG" in os.environ:
+        yield
+        return
+    os.environ["RUST_LOG"] = "warn,re_log_encoding::rrd::file_sink=error"
+    try:
+        yield
+    finally:
+        os.environ.pop("RUST_LOG", None)
+
+
 def _context() -> mp.context.BaseContext:
     if "forkserver" in mp.get_all_start_methods():
         ctx = mp.get_context("forkserver")
@@ -84,7 +100,7 @@ class RecorderProcess:
         self._proc = ctx.Process(target=serve, args=(child, path, urdf_path, list(joint_names),
                                                      list(finger_joints), write_footer),
                                  name="hmm-recorder", daemon=False)
-        with _main_module_hidden():
+        with _main_module_hidden(), _quiet_footer_warning():
             self._proc.start()
         child.close()
         self._calls: list[tuple[str, tuple]] = []
