@@ -14,20 +14,27 @@ float32 (a 10-bit encoder, 1 Pa in 20 MPa and a micrometre in metres all fit its
 
 from __future__ import annotations
 
-import os
-import time
 from collections.abc import Mapping, Sequence
+from typing import Protocol
 
 import numpy as np
 import pyarrow as pa
 
 from app.core.errors import ConfigError
-from app.recording.urdf_kinematics import JointKinematics
+from app.recording.row_ids import ROW_ID_FIELD, RowIds
 
 ARCHETYPE = "series"  # the custom archetype of every series component
 SCALARS = "Scalars:scalars"  # Rerun's own scalar component: the SeriesLines input, the older layout's series
 TIMELINE = "sim_time"
 _TIME_FIELD = pa.field(TIMELINE, pa.duration("ns"), metadata={"rerun:index_name": TIMELINE, "rerun:kind": "index"})
+
+
+class ArmRows(Protocol):
+    """What a block needs of the arm (:class:`app.recording.arm_columns.ArmColumns`)."""
+
+    def columns(self, values: np.ndarray) -> list[tuple[str, np.ndarray, list[pa.Field], list[pa.Array]]]:
+        """Per joint entity: (entity, the rows written (T,) bool, fields, columns) for joint values (T, J)."""
+        ...
 
 
 def split(path: str) -> tuple[str, str]:
@@ -45,7 +52,7 @@ def join(entity: str, component: str) -> str | None:
     return f"{entity.rstrip('/')}/{component[len(prefix):]}" if component.startswith(prefix) else None
 
 
-def _field(entity: str, component: str, value_type: pa.DataType, archetype: str,
+def component_field(entity: str, component: str, value_type: pa.DataType, archetype: str,
            component_type: str | None = None) -> pa.Field:
     meta = {"rerun:kind": "data", "rerun:entity_path": entity, "rerun:component": component,
             "rerun:archetype": archetype}
@@ -54,13 +61,13 @@ def _field(entity: str, component: str, value_type: pa.DataType, archetype: str,
     return pa.field(f"{entity}:{component}", pa.list_(value_type), metadata=meta)
 
 
-_TRANSFORM = "rerun.archetypes.Transform3D"
+TRANSFORM_ARCHETYPE = "rerun.archetypes.Transform3D"
 _VEC = {3: ("Transform3D:translation", "rerun.components.Translation3D"),
         4: ("Transform3D:quaternion", "rerun.components.RotationQuat")}
 
 
 _ITEMS = {w: pa.list_(pa.field("item", pa.float32(), nullable=False), w) for w in (3, 4)}
-_TRANSFORM_FIELDS: dict[tuple[str, int], pa.Field] = {}
+TRANSFORM_FIELDS: dict[tuple[str, int], pa.Field] = {}
 
 
 def transform_columns(entity: str, *parts: np.ndarray, present: np.ndarray | None = None
@@ -70,15 +77,15 @@ def transform_columns(entity: str, *parts: np.ndarray, present: np.ndarray | Non
     fields, arrays = [], []
     for part in parts:
         width = part.shape[1]
-        field = _TRANSFORM_FIELDS.get((entity, width))
+        field = TRANSFORM_FIELDS.get((entity, width))
         if field is None:
             component, component_type = _VEC[width]
-            field = _TRANSFORM_FIELDS[entity, width] = _field(entity, component, _ITEMS[width], _TRANSFORM,
-                                                              component_type)
+            field = TRANSFORM_FIELDS[entity, width] = component_field(entity, component, _ITEMS[width],
+                                                                      TRANSFORM_ARCHETYPE, component_type)
         fields.append(field)
         item = _ITEMS[width]
         flat = pa.array(np.ascontiguousarray(part, dtype=np.float32).ravel())
-        arrays.append(_lists(len(part), 1, pa.FixedSizeListArray.from_arrays(flat, type=item), present))
+        arrays.append(list_column(len(part), 1, pa.FixedSizeListArray.from_arrays(flat, type=item), present))
     return fields, arrays
 
 
@@ -101,7 +108,7 @@ class TelemetryBlock:
             passes its layout's, so the series are found once.
     """
 
-    def __init__(self, capacity: int, arm: ArmColumns | None = None, widths: dict[str, int] | None = None) -> None:
+    def __init__(self, capacity: int, arm: ArmRows | None = None, widths: dict[str, int] | None = None) -> None:
         if capacity < 1:
             raise ConfigError(f"a telemetry block needs room for at least one tick, got {capacity}")
         self.capacity = capacity
@@ -182,12 +189,12 @@ class TelemetryBlock:
             present = None if uniform else np.array([path in r for r in rows])
             field = self._field(path, width)
             values = pa.FixedSizeListArray.from_arrays(flat.slice(start, n * width), type=field.type.value_type)
-            add(field.metadata[b"rerun:entity_path"].decode(), None, [field], [_lists(n, 1, values, present)])
+            add(field.metadata[b"rerun:entity_path"].decode(), None, [field], [list_column(n, 1, values, present)])
             start += n * width
         for entity in dict.fromkeys(e for p in poses for e in p):
             present = np.array([entity in p for p in poses])
             pose = np.array([p[entity] for p in poses if entity in p], dtype=np.float32)  # (k, 7)
-            changed = _changed(pose, self._last_pose.get(entity))
+            changed = changed_rows(pose, self._last_pose.get(entity))
             self._last_pose[entity] = pose[-1]
             keep = present.copy()
             keep[present] = changed
@@ -207,7 +214,7 @@ class TelemetryBlock:
             key = (entity, *(f.name for f in fields))
             schema = self._schemas.get(key)
             if schema is None:  # a schema with metadata costs more than the batch, and the set rarely changes
-                schema = self._schemas[key] = pa.schema([_ROW_ID_FIELD, field, *fields])
+                schema = self._schemas[key] = pa.schema([ROW_ID_FIELD, field, *fields])
             ids = self.row_ids.take(len(times))
             metadata = {"rerun:id": self.row_ids.chunk_id(), "rerun:entity_path": entity}
             batches.append(pa.RecordBatch.from_arrays([ids, times, *arrays], schema=schema.with_metadata(metadata)))
@@ -218,54 +225,11 @@ class TelemetryBlock:
         if field is None:
             entity, component = split(path)
             row = pa.list_(pa.field("item", pa.float32(), nullable=False), width)  # one fixed-size list per row
-            field = self._fields[path] = _field(entity, component, row, ARCHETYPE)
+            field = self._fields[path] = component_field(entity, component, row, ARCHETYPE)
         return field
 
 
-class RowIds:
-    """Row and chunk ids for the blocks' batches, minted here rather than by Rerun (a batch that names its chunk id
-    and row ids is kept as it is: ``rerun.chunk.Chunk.from_record_batch``).
-
-    An id is a Rerun TUID, 16 bytes big-endian: a time [ns since the epoch] and a counter. Rerun mints a fresh time
-    every few rows, so consecutive row ids differ in several bytes; here the time is taken again only after
-    ``REFRESH_S`` of wall time and the counter runs on through every batch, so an entity's consecutive rows differ
-    in their last byte or two and the compacted file stores a row id in ~4 bytes instead of ~6 (rows every tick
-    on ten to twenty entities: 0.1-0.2 MB per simulated minute). Ids only ever grow, as Rerun's do.
-    """
-
-    REFRESH_S = 10.0  # [s] wall time after which the ids' time is taken again
-
-    def __init__(self) -> None:
-        self._time_ns = time.time_ns()
-        self._next = int.from_bytes(os.urandom(8), "big") >> 2  # a random start with room to count
-        self._ids = np.empty((0, 2), dtype=">u8")
-
-    def _refresh(self) -> None:
-        now = time.time_ns()
-        if now - self._time_ns >= self.REFRESH_S * 1e9:
-            self._time_ns = now
-
-    def take(self, count: int) -> pa.Array:
-        """``count`` new row ids (FixedSizeBinary(16))."""
-        self._refresh()
-        if len(self._ids) < count:
-            self._ids = np.empty((count, 2), dtype=">u8")
-        ids = self._ids[:count]
-        ids[:, 0] = self._time_ns
-        ids[:, 1] = np.arange(self._next, self._next + count, dtype=np.uint64)
-        self._next += count
-        return pa.FixedSizeBinaryArray.from_buffers(_ROW_ID_FIELD.type, count, [None, pa.py_buffer(ids.tobytes())])
-
-    def chunk_id(self) -> str:
-        """A new chunk id (a TUID like the row ids), as Rerun writes it in a batch's metadata."""
-        self._next += 1
-        return f"chunk_{self._time_ns:016X}{self._next - 1:016X}"
-
-
-_ROW_ID_FIELD = pa.field("rerun.controls.RowId", pa.binary(16), nullable=False, metadata={"rerun:kind": "control"})
-
-
-def _changed(values: np.ndarray, last: np.ndarray | None) -> np.ndarray:
+def changed_rows(values: np.ndarray, last: np.ndarray | None) -> np.ndarray:
     """Which rows of ``values`` (T, k) differ from the row before (the first: from ``last``, (k,) or None)."""
     before = np.empty_like(values)
     before[1:] = values[:-1]
@@ -276,87 +240,10 @@ def _changed(values: np.ndarray, last: np.ndarray | None) -> np.ndarray:
     return (values != before).any(axis=1)
 
 
-def axis_angle_columns(entity: str, axis: np.ndarray, angles: np.ndarray) -> tuple[list[pa.Field], list[pa.Array]]:
-    """The Transform3D ``rotation_axis_angle`` column of ``entity``: a rotation by each of ``angles`` (N,) [rad]
-    about ``axis`` (3,)."""
-    field = _TRANSFORM_FIELDS.get((entity, "axis_angle"))
-    if field is None:
-        field = _TRANSFORM_FIELDS[entity, "axis_angle"] = _field(
-            entity, "Transform3D:rotation_axis_angle", _AXIS_ANGLE, _TRANSFORM, "rerun.components.RotationAxisAngle")
-    n = len(angles)
-    axes = pa.FixedSizeListArray.from_arrays(pa.array(np.tile(np.asarray(axis, dtype=np.float32), n)),
-                                             type=_AXIS_ANGLE.field("axis").type)
-    values = pa.StructArray.from_arrays([axes, pa.array(np.asarray(angles, dtype=np.float32))],
-                                        fields=list(_AXIS_ANGLE))
-    return [field], [_lists(n, 1, values)]
-
-
-_AXIS_ANGLE = pa.struct([pa.field("axis", pa.list_(pa.field("item", pa.float32(), nullable=False), 3), nullable=False),
-                         pa.field("angle", pa.float32(), nullable=False)])
-
-
-class ArmColumns:
-    """The arm's joint transforms, three entities per animated joint under ``<root>/<joint>``:
-
-    - ``<root>/<joint>``: the joint's origin in its parent link's frame (static; parent frame: the parent link),
-    - ``<root>/<joint>/q``: the joint's motion at each recorded tick, its value only: a rotation about the
-      joint axis (revolute) or a translation along it (prismatic), in the implicit frame of the entity (a row
-      names no frames, so it moves ``tf#<root>/<joint>/q`` against ``tf#<root>/<joint>``),
-    - ``<root>/<joint>/q/<child link>``: joins the child link's frame to that motion (static, identity).
-
-    So a row is a few bytes, and a joint whose value repeats exactly gets no row (Rerun's latest-at keeps the
-    last one). :meth:`static` gives the joints that are not animated (the tool frame), logged once as a whole
-    transform from the parent link's frame to the child link's.
-    """
-
-    def __init__(self, kinematics: JointKinematics, names: Sequence[str], root: str) -> None:
-        self.kinematics = kinematics
-        self.entities = [f"{root}/{name}" for name in names]
-        self.motions = [f"{entity}/q" for entity in self.entities]
-        self._last: np.ndarray | None = None  # the last joint values written (float32 (J,))
-
-    def static(self) -> list[tuple[str, dict[str, object]]]:
-        """(entity, Transform3D fields) of each joint's whole transform at zero: to log once, statically, for
-        joints that are not animated (a fixed joint's value is ignored)."""
-        k = self.kinematics
-        translation, quat = k.transforms(np.zeros((1, k.count)))
-        return [(entity, {"parent_frame": k.parents[j], "child_frame": k.children[j], "quaternion": quat[0, j],
-                          "translation": translation[0, j]}) for j, entity in enumerate(self.entities)]
-
-    def frames(self) -> list[tuple[str, dict[str, object]]]:
-        """(entity, Transform3D fields) to log once, statically, for animated joints: each joint's origin (from
-        its parent link's frame) and the join of its child link's frame to its motion."""
-        k = self.kinematics
-        out: list[tuple[str, dict[str, object]]] = []
-        for j, (entity, motion) in enumerate(zip(self.entities, self.motions, strict=True)):
-            out.append((entity, {"parent_frame": k.parents[j], "child_frame": f"tf#{entity}",
-                                 "translation": k.origin[j], "quaternion": k.origin_quat[j]}))
-            out.append((f"{motion}/{k.children[j]}", {"parent_frame": f"tf#{motion}", "child_frame": k.children[j]}))
-        return out
-
-    def columns(self, values: np.ndarray) -> list[tuple[str, np.ndarray, list[pa.Field], list[pa.Array]]]:
-        """Per joint, for joint values (T, J) [rad or m]: (its motion entity, the rows written (T,) bool: those
-        whose value differs from the one before, fields, columns of those rows)."""
-        k = self.kinematics
-        values = np.where(k.moving, values, 0.0).astype(np.float32)
-        out = []
-        for j, motion in enumerate(self.motions):
-            changed = _changed(values[:, j:j + 1], None if self._last is None else self._last[j:j + 1])
-            if not changed.any():
-                continue
-            kept = values[changed, j]
-            if k.prismatic[j]:
-                out.append((motion, changed, *transform_columns(motion, kept[:, None] * k.axis[j].astype(np.float32))))
-            else:
-                out.append((motion, changed, *axis_angle_columns(motion, k.axis[j], kept)))
-        self._last = values[-1]
-        return out
-
-
 _OFFSETS: dict[tuple[int, int], pa.Array] = {}
 
 
-def _lists(n: int, width: int, flat: pa.Array, present: np.ndarray | None = None) -> pa.ListArray:
+def list_column(n: int, width: int, flat: pa.Array, present: np.ndarray | None = None) -> pa.ListArray:
     """A list column of ``n`` rows of ``width`` items of ``flat``, null where ``present`` is False."""
     offsets = _OFFSETS.get((n, width))
     if offsets is None:

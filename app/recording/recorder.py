@@ -26,8 +26,9 @@ from rerun.components import ScalarBatch
 
 from app.core.errors import ConfigError
 from app.recording.arm import log_arm
+from app.recording.arm_columns import ArmColumns
 from app.recording.blueprint import default_blueprint, review_blueprint
-from app.recording.columns import ArmColumns, TelemetryBlock
+from app.recording.columns import TelemetryBlock
 from app.recording.content import LAYOUT_PROPERTY, ContentTracker, ReviewContent
 from app.recording.series import StateSeries, legible, state_entity
 from app.recording.urdf_kinematics import JointKinematics
