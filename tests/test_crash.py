@@ -61,10 +61,33 @@ def _end_s(rrd: Path) -> float:
     return float(read_series(rrd, ("/telemetry/joints/q",))["/telemetry/joints/q"][0].max())
 
 
-def _settled(path: Path, timeout_s: float = 20.0) -> None:
-    """Wait until ``path`` stopped growing (the recorder process finishes the file after the loop's death)."""
-    size, still_since = -1, time.monotonic()
+def _open_by_any_process(path: Path) -> bool:
+    """Whether some process still has ``path`` open (Linux: its /proc/PID/fd links)."""
+    target = str(path.resolve())
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            fds = os.listdir(f"/proc/{pid}/fd")
+        except OSError:  # gone, or not ours to look at
+            continue
+        for fd in fds:
+            try:
+                if os.readlink(f"/proc/{pid}/fd/{fd}") == target:
+                    return True
+            except OSError:
+                continue
+    return False
+
+
+def _settled(path: Path, timeout_s: float = 30.0) -> None:
+    """Wait until the recorder process finished ``path`` after the loop's death: nobody has it open any more (where
+    /proc tells), and it stopped growing. (Growth alone is not enough: on a loaded machine the recorder process
+    may pause for over a second before it writes its last block.)"""
     deadline = time.monotonic() + timeout_s
+    if os.path.isdir("/proc/self/fd"):
+        while _open_by_any_process(path):
+            assert time.monotonic() < deadline, f"{path} is still open after {timeout_s:g} s"
+            time.sleep(0.05)
+    size, still_since = -1, time.monotonic()
     while time.monotonic() - still_since < 1.0:
         assert time.monotonic() < deadline, f"{path} kept growing"
         now = path.stat().st_size
