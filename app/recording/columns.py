@@ -118,7 +118,7 @@ class TelemetryBlock:
         self._rows: list[Mapping[str, np.ndarray]] = []
         self._poses: list[Mapping[str, Sequence[float]]] = []
         self.widths: dict[str, int] = {} if widths is None else widths  # values per row of every series seen
-        self._fields: dict[str, pa.Field] = {}
+        self._fields: dict[str, tuple[str, pa.Field]] = {}  # series path -> (its entity, its column's field)
         self._schemas: dict[tuple[str, ...], pa.Schema] = {}
         self._last_pose: dict[str, np.ndarray] = {}  # entity -> its last pose written (float32 (7,))
         self.row_ids = RowIds()
@@ -187,25 +187,21 @@ class TelemetryBlock:
         start = 0
         for path, width in zip(paths, widths, strict=True):
             present = None if uniform else np.array([path in r for r in rows])
-            field = self._field(path, width)
+            entity, field = self._field(path, width)
             values = pa.FixedSizeListArray.from_arrays(flat.slice(start, n * width), type=field.type.value_type)
-            add(field.metadata[b"rerun:entity_path"].decode(), None, [field], [list_column(n, 1, values, present)])
+            add(entity, None, [field], [list_column(n, 1, values, present)])
             start += n * width
         for entity in dict.fromkeys(e for p in poses for e in p):
             present = np.array([entity in p for p in poses])
             pose = np.array([p[entity] for p in poses if entity in p], dtype=np.float32)  # (k, 7)
             changed = changed_rows(pose, self._last_pose.get(entity))
             self._last_pose[entity] = pose[-1]
-            keep = present.copy()
-            keep[present] = changed
-            add(entity, keep, *transform_columns(entity, pose[changed, :3], pose[changed, 3:]))
+            add(entity, _within(present, changed), *transform_columns(entity, pose[changed, :3], pose[changed, 3:]))
         if self.arm is not None and any(q is not None for q in self._joints):
             present = np.array([q is not None for q in self._joints])
             values = np.vstack([q for q in self._joints if q is not None])
             for entity, changed, more_fields, more_arrays in self.arm.columns(values):
-                keep = present.copy()
-                keep[present] = changed
-                add(entity, keep, more_fields, more_arrays)
+                add(entity, _within(present, changed), more_fields, more_arrays)
         self._times_s, self._joints, self._rows, self._poses = [], [], [], []
         batches = []
         field, every = time_column(times_ns)
@@ -220,13 +216,21 @@ class TelemetryBlock:
             batches.append(pa.RecordBatch.from_arrays([ids, times, *arrays], schema=schema.with_metadata(metadata)))
         return batches
 
-    def _field(self, path: str, width: int) -> pa.Field:
-        field = self._fields.get(path)
-        if field is None:
+    def _field(self, path: str, width: int) -> tuple[str, pa.Field]:
+        """The entity storing series ``path`` and the field of its column (made once per path)."""
+        found = self._fields.get(path)
+        if found is None:
             entity, component = split(path)
             row = pa.list_(pa.field("item", pa.float32(), nullable=False), width)  # one fixed-size list per row
-            field = self._fields[path] = component_field(entity, component, row, ARCHETYPE)
-        return field
+            found = self._fields[path] = (entity, component_field(entity, component, row, ARCHETYPE))
+        return found
+
+
+def _within(present: np.ndarray, changed: np.ndarray) -> np.ndarray:
+    """The block's rows (T,) kept: ``changed`` (one per row where ``present``) spread over the ``present`` rows."""
+    keep = present.copy()
+    keep[present] = changed
+    return keep
 
 
 def changed_rows(values: np.ndarray, last: np.ndarray | None) -> np.ndarray:

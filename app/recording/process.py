@@ -176,8 +176,11 @@ class RecorderProcess:
             self._run_key, self._run_layout = key, layout if new else None
         self._run_times.append(time_s)
         self._run_rows.append(np.concatenate([joint_values, *arrays]))
-        self._run_poses.append(self._next_poses or None)
-        self._next_poses = []
+        if self._next_poses:
+            self._run_poses.append(self._next_poses)
+            self._next_poses = []
+        else:  # (no new list a tick in a world without moving bodies)
+            self._run_poses.append(None)
         if self._first_s is None:
             self._first_s = time_s
             if self._done_s == -np.inf:

@@ -34,7 +34,7 @@ from app.recording.series import StateSeries, legible, state_entity
 from app.recording.urdf_kinematics import JointKinematics
 from app.recording.video import VideoStreams
 from app.recording.world_shapes import shape_archetypes
-from app.recording.writer import STALL_SIM_S, FileWriter
+from app.recording.writer import FileWriter
 
 if TYPE_CHECKING:
     from worlds.primitives import Shape
@@ -111,7 +111,7 @@ class Recorder:
         self._bands: dict[str, list[tuple[float, np.ndarray]]] = defaultdict(list)  # state bands not yet sent
         self._last_s = -np.inf  # [s] time of the last tick kept
         self._sent_s = -np.inf  # [s] time of the last tick sent and flushed to the file
-        self.writer = FileWriter(self.rec, path, max(3, round(STALL_SIM_S / flush_interval_s)))
+        self.writer = FileWriter(self.rec, path, flush_interval_s)
         self._unsynced_from: float | None = None  # [s] first row handed to the file writer and not waited for
         self._states = self.contents.states  # state-index entities, declared before the first tick
         self._state_now: dict[str, tuple[int, float]] = {}  # state entity -> (index, since [s])

@@ -18,16 +18,20 @@ from app.core.errors import OutputError
 CLOSE_TIMEOUT_S = 10.0  # [s] wall time the last flush may wait (a healthy writer has a block or two left)
 DEAD_WRITER_WAIT_S = 2.0  # [s] wall time a dead writer's disconnect is given
 STALL_LIMIT_S = 2.0  # [s] flush waits timing out in a row before the writer is taken for dead
-STALL_BLOCKS = 25  # blocks sent without the file growing (1.5 s of simulated time at 0.06 s a block): it is dead
-STALL_SIM_S = 1.5  # [s] the same in simulated time (the recorder's blocks are synced within 0.25 s: a healthy
-# writer is never that far behind)
+STALL_SIM_S = 1.5  # [s] simulated time of blocks sent without the file growing: the writer is dead (the
+# recorder's blocks are synced within 0.25 s: a healthy writer is never that far behind)
 
 
 class FileWriter:
-    """Flushes ``rec`` (a RecordingStream saving to ``path``) and tells whether its file writer still works."""
+    """Flushes ``rec`` (a RecordingStream saving to ``path``) and tells whether its file writer still works.
 
-    def __init__(self, rec: rr.RecordingStream, path: Path, stall_blocks: int = STALL_BLOCKS) -> None:
-        self.rec, self.path, self.stall_blocks = rec, path, stall_blocks
+    Args:
+        block_s: simulated time [s] per block the recorder sends (``sent_block``): blocks covering
+            ``STALL_SIM_S`` (at least three) sent without the file growing mean the writer is dead.
+    """
+
+    def __init__(self, rec: rr.RecordingStream, path: Path, block_s: float = 0.06) -> None:
+        self.rec, self.path, self.stall_blocks = rec, path, max(3, round(STALL_SIM_S / block_s))
         self.failure: str | None = None  # why the writer is taken for dead (None: it works)
         self._stalled_s = 0.0  # [s] wall time of the flush waits that timed out in a row
         self._blocks_sent = 0
